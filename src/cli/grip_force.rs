@@ -1,0 +1,10 @@
+//! `padgrip grip-force` (placeholder being replaced by its issue's work).
+
+use super::CliError;
+
+#[derive(Debug, clap::Args)]
+pub struct Args {}
+
+pub fn run(_args: Args) -> Result<(), CliError> {
+    Err(CliError::input("not built yet"))
+}

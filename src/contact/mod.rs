@@ -1,0 +1,1 @@
+//! Limit-surface contact mechanics (issue: contact).

@@ -1,0 +1,42 @@
+//! Small rigid-body helpers shared by the modules (nalgebra types only).
+
+use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
+
+/// Skew-symmetric matrix `[v]×` with `[v]× w = v × w`.
+pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
+}
+
+/// Rotation vector (axis · angle, angle in [0, π]) of a rotation matrix.
+pub fn rotation_vector(r: &Matrix3<f64>) -> Vector3<f64> {
+    Rotation3::from_matrix_unchecked(*r).scaled_axis()
+}
+
+/// Rotation matrix of a rotation vector (Rodrigues' formula).
+pub fn rotation_from_vector(w: &Vector3<f64>) -> Matrix3<f64> {
+    *Rotation3::new(*w).matrix()
+}
+
+/// Unit quaternion of a rotation matrix (re-orthonormalised first).
+pub fn quat_from_matrix(r: &Matrix3<f64>) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix(r))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn skew_is_cross_product() {
+        let a = Vector3::new(0.3, -1.2, 2.0);
+        let b = Vector3::new(-0.7, 0.4, 0.9);
+        assert!((skew(&a) * b - a.cross(&b)).norm() < 1e-15);
+    }
+
+    #[test]
+    fn rotation_vector_round_trip() {
+        let w = Vector3::new(0.2, -0.5, 1.1);
+        let r = rotation_from_vector(&w);
+        assert!((rotation_vector(&r) - w).norm() < 1e-12);
+    }
+}

@@ -1,0 +1,1 @@
+//! Pad sensing and calibration (issue: sensing).
