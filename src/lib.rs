@@ -11,5 +11,6 @@ pub mod cli;
 pub mod contact;
 pub mod io;
 pub mod math;
+pub mod pad;
 pub mod robot;
 pub mod sensing;

@@ -1,0 +1,182 @@
+//! Geometry of one force-sensing gripping pad, shared by the robot
+//! configuration, sensing, contact mechanics and the simulator.
+//!
+//! Pad frame: origin at the centre of the contact face, +z the pad normal
+//! pointing into the object, x/y in the face. All lengths in metres.
+
+use nalgebra::Vector2;
+use serde::{Deserialize, Serialize};
+
+/// Load cells on a circle inside the pad, equally spaced.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LoadCellLayout {
+    /// Number of load cells (the paper's pad has 3).
+    pub count: usize,
+    /// Radius of the circle the cells sit on, m (default 0.017).
+    pub circle_radius: f64,
+    /// Angle of the first cell from the pad's +x axis, degrees (default 90).
+    pub first_angle_deg: f64,
+}
+
+/// One ring of calibration holes: `count` holes equally spaced on a circle.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HoleRing {
+    /// Number of holes in the ring (1 with radius 0 is the centre hole).
+    pub count: usize,
+    /// Ring radius, m.
+    pub radius: f64,
+    /// Angle of the first hole from +x, degrees (default 0).
+    #[serde(default)]
+    pub first_angle_deg: f64,
+}
+
+/// Geometry and mount of a gripping pad.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PadGeometry {
+    /// Contact-face radius R, m (default 0.025).
+    pub radius: f64,
+    /// Load-cell layout (default: 3 cells at 120° on a 17 mm circle, first at +y).
+    pub load_cells: LoadCellLayout,
+    /// Calibration hole pattern (default: centre + 6 at 8 mm + 12 at 16 mm = 19 holes).
+    pub holes: Vec<HoleRing>,
+    /// Universal-joint range of the compliant mount, ± degrees (default 25).
+    pub mount_limit_deg: f64,
+    /// Rotational stiffness of the wave-disk spring about a tilt axis, N·m/rad
+    /// (default 0.5: an estimate, axial rate ~10 N/mm acting on a 10 mm ring,
+    /// K = k·ρ²/2).
+    pub mount_stiffness: f64,
+}
+
+impl Default for PadGeometry {
+    fn default() -> Self {
+        Self {
+            radius: 0.025,
+            load_cells: LoadCellLayout {
+                count: 3,
+                circle_radius: 0.017,
+                first_angle_deg: 90.0,
+            },
+            holes: vec![
+                HoleRing {
+                    count: 1,
+                    radius: 0.0,
+                    first_angle_deg: 0.0,
+                },
+                HoleRing {
+                    count: 6,
+                    radius: 0.008,
+                    first_angle_deg: 0.0,
+                },
+                HoleRing {
+                    count: 12,
+                    radius: 0.016,
+                    first_angle_deg: 0.0,
+                },
+            ],
+            mount_limit_deg: 25.0,
+            mount_stiffness: 0.5,
+        }
+    }
+}
+
+fn ring(count: usize, radius: f64, first_angle_deg: f64) -> Vec<Vector2<f64>> {
+    (0..count)
+        .map(|i| {
+            let a = first_angle_deg.to_radians() + std::f64::consts::TAU * i as f64 / count as f64;
+            Vector2::new(radius * a.cos(), radius * a.sin())
+        })
+        .collect()
+}
+
+impl PadGeometry {
+    /// Load-cell positions s_i in the pad frame, m.
+    pub fn cell_positions(&self) -> Vec<Vector2<f64>> {
+        let l = &self.load_cells;
+        ring(l.count, l.circle_radius, l.first_angle_deg)
+    }
+
+    /// Calibration-hole positions in the pad frame, m, ring by ring.
+    pub fn hole_positions(&self) -> Vec<Vector2<f64>> {
+        self.holes
+            .iter()
+            .flat_map(|h| ring(h.count, h.radius, h.first_angle_deg))
+            .collect()
+    }
+
+    /// Check the geometry is physically meaningful; the message names the field.
+    pub fn validate(&self) -> Result<(), String> {
+        let pos = |v: f64| v.is_finite() && v > 0.0;
+        if !pos(self.radius) {
+            return Err(format!("pad.radius must be > 0 m, got {}", self.radius));
+        }
+        let l = &self.load_cells;
+        if l.count < 3 {
+            return Err(format!(
+                "pad.load_cells.count must be >= 3 to locate a CoP, got {}",
+                l.count
+            ));
+        }
+        if !pos(l.circle_radius) || l.circle_radius >= self.radius {
+            return Err(format!(
+                "pad.load_cells.circle_radius must be in (0, radius = {}) m, got {}",
+                self.radius, l.circle_radius
+            ));
+        }
+        if !l.first_angle_deg.is_finite() {
+            return Err("pad.load_cells.first_angle_deg must be finite".into());
+        }
+        for (i, h) in self.holes.iter().enumerate() {
+            if h.count == 0 || !(h.radius.is_finite() && h.radius >= 0.0 && h.radius < self.radius)
+            {
+                return Err(format!(
+                    "pad.holes[{i}]: need count >= 1 and 0 <= radius < {} m, got count {} radius {}",
+                    self.radius, h.count, h.radius
+                ));
+            }
+        }
+        if !(self.mount_limit_deg > 0.0 && self.mount_limit_deg < 90.0) {
+            return Err(format!(
+                "pad.mount_limit_deg must be in (0, 90), got {}",
+                self.mount_limit_deg
+            ));
+        }
+        if !pos(self.mount_stiffness) {
+            return Err(format!(
+                "pad.mount_stiffness must be > 0 N·m/rad, got {}",
+                self.mount_stiffness
+            ));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_pattern_is_the_papers() {
+        let g = PadGeometry::default();
+        g.validate().unwrap();
+        assert_eq!(g.hole_positions().len(), 19);
+        let c = g.cell_positions();
+        assert_eq!(c.len(), 3);
+        // First cell on +y, then 120° apart: centroid at the pad centre.
+        assert!((c[0] - Vector2::new(0.0, 0.017)).norm() < 1e-15);
+        let centroid = (c[0] + c[1] + c[2]) / 3.0;
+        assert!(centroid.norm() < 1e-15);
+        for p in &c {
+            assert!((p.norm() - 0.017).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn validate_names_the_field() {
+        let mut g = PadGeometry::default();
+        g.load_cells.circle_radius = 0.03;
+        assert!(g.validate().unwrap_err().contains("circle_radius"));
+    }
+}
