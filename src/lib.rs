@@ -14,3 +14,4 @@ pub mod math;
 pub mod pad;
 pub mod robot;
 pub mod sensing;
+pub mod yaml;

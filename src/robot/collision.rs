@@ -1,0 +1,375 @@
+//! Self-collision: signed distances between checked link pairs, witness
+//! points, normals and gradients. The only file that touches parry/glam.
+//!
+//! Capsule–capsule pairs (spheres are capsules with a zero-length core) use
+//! the exact segment–segment closest-point solution minus the radii: exact,
+//! ~0.1 µs, and correct when penetrating (parry's generic GJK/EPA path is
+//! 100× slower there and returns 0 instead of −(r₁+r₂) for coincident cores).
+//! Every other pair goes through parry's `contact` query.
+//!
+//! Sign convention: `distance` > 0 separated, < 0 penetrating; `normal`
+//! points from body a to body b, and distance = normal · (point_b − point_a).
+//! The gradient of the distance with respect to q is
+//! ∂d/∂q = nᵀ (J_b(p_b) − J_a(p_a)), J the linear rows of the geometric
+//! Jacobian at the witness points (the envelope theorem: the witness points
+//! move along the surfaces, which does not change d to first order).
+
+use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
+use parry3d_f64::shape::{Cuboid, Cylinder, Shape as ParryShape};
+
+use super::kinematics::{Frames, Kinematics, Tree};
+
+/// Collision geometry of a link, in the link frame (SI units).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Shape {
+    /// Points within `radius` of the segment a–b (a sphere when a = b).
+    Capsule {
+        a: Point3<f64>,
+        b: Point3<f64>,
+        radius: f64,
+    },
+    /// A box: `pose` of its centre, half extents along its axes.
+    Cuboid {
+        pose: Isometry3<f64>,
+        half_extents: Vector3<f64>,
+    },
+    /// A cylinder along the z axis of `pose`, centred at its origin.
+    Cylinder {
+        pose: Isometry3<f64>,
+        radius: f64,
+        half_length: f64,
+    },
+    /// A mesh file (never loaded: needs an override to take part in pairs).
+    Mesh { filename: String },
+}
+
+impl Shape {
+    /// Short description for reports.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Shape::Capsule { a, b, .. } if a == b => "sphere",
+            Shape::Capsule { .. } => "capsule",
+            Shape::Cuboid { .. } => "box",
+            Shape::Cylinder { .. } => "cylinder",
+            Shape::Mesh { .. } => "mesh",
+        }
+    }
+}
+
+/// A shape ready for queries: the exact capsule core where there is one,
+/// and always a parry shape (with its pose in the link frame) for mixed pairs.
+struct Compiled {
+    capsule: Option<(Point3<f64>, Point3<f64>, f64)>,
+    parry: Box<dyn ParryShape>,
+    local: Isometry3<f64>,
+}
+
+impl std::fmt::Debug for Compiled {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Compiled")
+            .field("capsule", &self.capsule)
+            .field("local", &self.local)
+            .finish_non_exhaustive()
+    }
+}
+
+fn compile(shape: &Shape) -> Option<Compiled> {
+    Some(match shape {
+        Shape::Capsule { a, b, radius } => Compiled {
+            capsule: Some((*a, *b, *radius)),
+            parry: if a == b {
+                Box::new(parry3d_f64::shape::Ball::new(*radius))
+            } else {
+                Box::new(parry3d_f64::shape::Capsule::new(
+                    to_parry_vec(&a.coords),
+                    to_parry_vec(&b.coords),
+                    *radius,
+                ))
+            },
+            local: if a == b {
+                Isometry3::translation(a.x, a.y, a.z)
+            } else {
+                Isometry3::identity()
+            },
+        },
+        Shape::Cuboid { pose, half_extents } => Compiled {
+            capsule: None,
+            parry: Box::new(Cuboid::new(to_parry_vec(half_extents))),
+            local: *pose,
+        },
+        Shape::Cylinder {
+            pose,
+            radius,
+            half_length,
+        } => Compiled {
+            capsule: None,
+            // parry's cylinder runs along y; ours along z: rotate y → z.
+            parry: Box::new(Cylinder::new(*half_length, *radius)),
+            local: pose
+                * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2),
+        },
+        Shape::Mesh { .. } => return None,
+    })
+}
+
+fn to_parry_vec(v: &Vector3<f64>) -> parry3d_f64::math::Vector {
+    parry3d_f64::math::Vector::new(v.x, v.y, v.z)
+}
+
+fn from_parry_vec(v: parry3d_f64::math::Vector) -> Vector3<f64> {
+    Vector3::new(v.x, v.y, v.z)
+}
+
+#[derive(Debug)]
+struct Body {
+    link: usize,
+    shape: Compiled,
+}
+
+/// A checked pair of links.
+#[derive(Debug, Clone)]
+pub struct Pair {
+    pub link_a: usize,
+    pub link_b: usize,
+    bodies: Vec<(usize, usize)>,
+}
+
+/// Signed distance of one checked pair at one configuration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PairDistance {
+    /// Index into [`CollisionModel::pairs`].
+    pub pair: usize,
+    pub link_a: usize,
+    pub link_b: usize,
+    /// Signed distance, m (< 0 penetrating).
+    pub distance: f64,
+    /// Witness point on a's surface, base frame.
+    pub point_a: Vector3<f64>,
+    /// Witness point on b's surface, base frame.
+    pub point_b: Vector3<f64>,
+    /// Unit normal from a to b, base frame.
+    pub normal: Vector3<f64>,
+}
+
+/// The collision bodies of a robot and the pairs to check.
+#[derive(Debug)]
+pub struct CollisionModel {
+    bodies: Vec<Body>,
+    pairs: Vec<Pair>,
+}
+
+impl CollisionModel {
+    /// Build from the tree's link shapes and the link pairs to check. Links
+    /// in pairs must have at least one non-mesh shape (checked by the caller).
+    pub(crate) fn new(tree: &Tree, link_pairs: &[(usize, usize)]) -> Self {
+        let mut bodies = Vec::new();
+        let mut first_body = vec![usize::MAX; tree.links.len()];
+        let mut body_count = vec![0usize; tree.links.len()];
+        let mut used: Vec<usize> = link_pairs.iter().flat_map(|&(a, b)| [a, b]).collect();
+        used.sort_unstable();
+        used.dedup();
+        for l in used {
+            first_body[l] = bodies.len();
+            for s in &tree.links[l].shapes {
+                if let Some(c) = compile(s) {
+                    bodies.push(Body { link: l, shape: c });
+                    body_count[l] += 1;
+                }
+            }
+        }
+        let pairs = link_pairs
+            .iter()
+            .map(|&(a, b)| {
+                let mut bp = Vec::new();
+                for i in first_body[a]..first_body[a] + body_count[a] {
+                    for j in first_body[b]..first_body[b] + body_count[b] {
+                        bp.push((i, j));
+                    }
+                }
+                Pair {
+                    link_a: a,
+                    link_b: b,
+                    bodies: bp,
+                }
+            })
+            .collect();
+        Self { bodies, pairs }
+    }
+
+    /// The checked pairs.
+    pub fn pairs(&self) -> &[Pair] {
+        &self.pairs
+    }
+
+    /// Signed distance of pair `index` (the minimum over its shape pairs).
+    pub fn distance(&self, frames: &Frames, index: usize) -> PairDistance {
+        let pair = &self.pairs[index];
+        let mut best: Option<PairDistance> = None;
+        for &(i, j) in &pair.bodies {
+            let d = body_distance(&self.bodies[i], &self.bodies[j], frames);
+            let better = best.is_none_or(|b| d.0 < b.distance);
+            if better {
+                best = Some(PairDistance {
+                    pair: index,
+                    link_a: pair.link_a,
+                    link_b: pair.link_b,
+                    distance: d.0,
+                    point_a: d.1,
+                    point_b: d.2,
+                    normal: d.3,
+                });
+            }
+        }
+        best.expect("every checked pair has shapes")
+    }
+
+    /// Gradient of a pair's signed distance with respect to q, written into
+    /// `grad` (length dof, overwritten).
+    pub fn gradient(
+        &self,
+        tree: &Tree,
+        kin: &Kinematics,
+        frames: &Frames,
+        d: &PairDistance,
+        grad: &mut [f64],
+    ) {
+        grad.fill(0.0);
+        kin.add_point_gradient(tree, frames, d.link_b, &d.point_b, &d.normal, 1.0, grad);
+        kin.add_point_gradient(tree, frames, d.link_a, &d.point_a, &d.normal, -1.0, grad);
+    }
+}
+
+/// (distance, point on a, point on b, normal a→b), base frame.
+fn body_distance(
+    a: &Body,
+    b: &Body,
+    frames: &Frames,
+) -> (f64, Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+    let pa = &frames.poses[a.link];
+    let pb = &frames.poses[b.link];
+    if let (Some((a0, a1, ra)), Some((b0, b1, rb))) = (&a.shape.capsule, &b.shape.capsule) {
+        return capsule_capsule(
+            &(pa * a0).coords,
+            &(pa * a1).coords,
+            *ra,
+            &(pb * b0).coords,
+            &(pb * b1).coords,
+            *rb,
+        );
+    }
+    let wa: parry3d_f64::math::Pose = (pa * a.shape.local).into();
+    let wb: parry3d_f64::math::Pose = (pb * b.shape.local).into();
+    // A prediction larger than any robot keeps separated pairs reported.
+    let c = parry3d_f64::query::contact(
+        &wa,
+        a.shape.parry.as_ref(),
+        &wb,
+        b.shape.parry.as_ref(),
+        1.0e3,
+    )
+    .ok()
+    .flatten()
+    .expect("primitive shapes are supported by parry's contact query");
+    (
+        c.dist,
+        from_parry_vec(c.point1),
+        from_parry_vec(c.point2),
+        from_parry_vec(c.normal1),
+    )
+}
+
+/// Closest points of segments p1–q1 and p2–q2 (Ericson, Real-Time Collision
+/// Detection §5.1.9): returns (c1, c2).
+pub fn closest_points_segments(
+    p1: &Vector3<f64>,
+    q1: &Vector3<f64>,
+    p2: &Vector3<f64>,
+    q2: &Vector3<f64>,
+) -> (Vector3<f64>, Vector3<f64>) {
+    const EPS: f64 = 1e-18;
+    let d1 = q1 - p1;
+    let d2 = q2 - p2;
+    let r = p1 - p2;
+    let a = d1.dot(&d1);
+    let e = d2.dot(&d2);
+    let f = d2.dot(&r);
+    let (s, t);
+    if a <= EPS && e <= EPS {
+        s = 0.0;
+        t = 0.0;
+    } else if a <= EPS {
+        s = 0.0;
+        t = (f / e).clamp(0.0, 1.0);
+    } else {
+        let c = d1.dot(&r);
+        if e <= EPS {
+            t = 0.0;
+            s = (-c / a).clamp(0.0, 1.0);
+        } else {
+            let b = d1.dot(&d2);
+            let denom = a * e - b * b;
+            let s0 = if denom > EPS * a * e {
+                ((b * f - c * e) / denom).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let t0 = (b * s0 + f) / e;
+            if t0 < 0.0 {
+                t = 0.0;
+                s = (-c / a).clamp(0.0, 1.0);
+            } else if t0 > 1.0 {
+                t = 1.0;
+                s = ((b - c) / a).clamp(0.0, 1.0);
+            } else {
+                t = t0;
+                s = s0;
+            }
+        }
+    }
+    (p1 + d1 * s, p2 + d2 * t)
+}
+
+/// Signed distance between two capsules (segment p–q, radius r), with the
+/// witness points on the surfaces and the unit normal from 1 to 2. When the
+/// core segments intersect, the normal is taken perpendicular to both
+/// segments (or to the first if they are parallel): any unit vector is a
+/// valid separating direction there and the distance is −(r₁+r₂).
+pub fn capsule_capsule(
+    p1: &Vector3<f64>,
+    q1: &Vector3<f64>,
+    r1: f64,
+    p2: &Vector3<f64>,
+    q2: &Vector3<f64>,
+    r2: f64,
+) -> (f64, Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+    let (c1, c2) = closest_points_segments(p1, q1, p2, q2);
+    let delta = c2 - c1;
+    let len = delta.norm();
+    let n = if len > 1e-14 {
+        delta / len
+    } else {
+        fallback_normal(&(q1 - p1), &(q2 - p2))
+    };
+    (len - r1 - r2, c1 + n * r1, c2 - n * r2, n)
+}
+
+fn fallback_normal(d1: &Vector3<f64>, d2: &Vector3<f64>) -> Vector3<f64> {
+    let c = d1.cross(d2);
+    if c.norm() > 1e-12 {
+        return c.normalize();
+    }
+    let base = if d1.norm() > 1e-14 {
+        d1.normalize()
+    } else {
+        Vector3::z()
+    };
+    // The coordinate axis least aligned with the segment, made perpendicular.
+    let axis = if base.x.abs() <= base.y.abs() && base.x.abs() <= base.z.abs() {
+        Vector3::x()
+    } else if base.y.abs() <= base.z.abs() {
+        Vector3::y()
+    } else {
+        Vector3::z()
+    };
+    base.cross(&axis).normalize()
+}

@@ -1,0 +1,575 @@
+//! [`Robot`]: a loaded configuration + URDF, ready for kinematic and
+//! collision queries.
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::{Isometry3, Matrix6xX, Point3, Vector3};
+
+use super::collision::{CollisionModel, PairDistance, Shape};
+use super::config::{ArmConfig, RobotConfig, ShapeConfig};
+use super::kinematics::{Frames, Kinematics, Tree};
+use super::{Error, urdf};
+use crate::pad::PadGeometry;
+
+/// Which arm.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Side {
+    Left,
+    Right,
+}
+
+impl Side {
+    pub const BOTH: [Side; 2] = [Side::Left, Side::Right];
+
+    /// "left" or "right".
+    pub fn name(self) -> &'static str {
+        match self {
+            Side::Left => "left",
+            Side::Right => "right",
+        }
+    }
+
+    fn index(self) -> usize {
+        match self {
+            Side::Left => 0,
+            Side::Right => 1,
+        }
+    }
+}
+
+/// One arm of the loaded robot.
+#[derive(Debug, Clone)]
+pub struct Arm {
+    pub side: Side,
+    /// Joint names, base outwards.
+    pub joints: Vec<String>,
+    /// Range of this arm's coordinates in q.
+    pub q_range: std::ops::Range<usize>,
+    /// Link carrying the pad frame.
+    pub pad_link: usize,
+    /// Pad frame in `pad_link`'s frame.
+    pub pad_offset: Isometry3<f64>,
+}
+
+/// Reusable buffers for queries at one configuration (no allocation per query).
+#[derive(Debug, Clone)]
+pub struct Workspace {
+    pub frames: Frames,
+    q: Vec<f64>,
+}
+
+impl Workspace {
+    /// The configuration last passed to [`Robot::fk`].
+    pub fn q(&self) -> &[f64] {
+        &self.q
+    }
+}
+
+/// A robot model: kinematic tree, the two arms with their pads, joint limits
+/// and the collision model.
+#[derive(Debug)]
+pub struct Robot {
+    /// The configuration file this was loaded from.
+    pub config_path: PathBuf,
+    /// The URDF file it names.
+    pub urdf_path: PathBuf,
+    pub config: RobotConfig,
+    pub tree: Tree,
+    pub kin: Kinematics,
+    pub arms: [Arm; 2],
+    pub pad: PadGeometry,
+    pub collision: CollisionModel,
+    /// Lower and upper joint limits (rad), maximum speeds (rad/s), in q order.
+    pub lower: Vec<f64>,
+    pub upper: Vec<f64>,
+    pub velocity: Vec<f64>,
+    /// The rest posture from the configuration (rad).
+    pub home: Vec<f64>,
+    /// One line per link whose URDF mesh collision was replaced or skipped.
+    pub notes: Vec<String>,
+    /// SHA-256 (hex) of the configuration and URDF file contents.
+    pub config_digest: String,
+    pub urdf_digest: String,
+}
+
+/// Lower-case hex SHA-256 of bytes.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::Digest;
+    let d = sha2::Sha256::digest(bytes);
+    d.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+fn read(path: &Path) -> Result<String, Error> {
+    std::fs::read_to_string(path).map_err(|source| Error::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+impl Robot {
+    /// Load a robot configuration YAML and the URDF it names.
+    pub fn load(config_path: &Path) -> Result<Self, Error> {
+        let text = read(config_path)?;
+        let config = RobotConfig::parse(&text, config_path)?;
+        let dir = config_path.parent().unwrap_or(Path::new("."));
+        let urdf_path = dir.join(&config.urdf);
+        let urdf_text = read(&urdf_path)?;
+        let tree = urdf::parse(&urdf_text, &urdf_path)?;
+        let mut robot = Self::build(config, tree, config_path)?;
+        robot.urdf_path = urdf_path;
+        robot.config_digest = sha256_hex(text.as_bytes());
+        robot.urdf_digest = sha256_hex(urdf_text.as_bytes());
+        Ok(robot)
+    }
+
+    /// Assemble from a parsed configuration and tree (`path` for messages).
+    pub fn build(config: RobotConfig, mut tree: Tree, path: &Path) -> Result<Self, Error> {
+        let p = || path.to_path_buf();
+        config.pad.validate().map_err(|m| Error::Invalid {
+            path: p(),
+            field: "pad".into(),
+            message: m,
+        })?;
+        let base = tree.link(&config.base_link).ok_or_else(|| Error::Unknown {
+            path: p(),
+            what: "link",
+            name: config.base_link.clone(),
+            field: "base_link".into(),
+        })?;
+
+        // Arms: joints exist, are movable, lie on the base→pad path in order.
+        let mut dof_joints = Vec::new();
+        let mut arms = Vec::new();
+        for (side, arm) in [
+            (Side::Left, &config.arms.left),
+            (Side::Right, &config.arms.right),
+        ] {
+            let start = dof_joints.len();
+            let (pad_link, joints) = check_arm(&tree, base, side, arm, &config.base_link, path)?;
+            for j in joints {
+                if dof_joints.contains(&j) {
+                    return Err(Error::Duplicate {
+                        path: p(),
+                        what: "arm joint",
+                        name: tree.joints[j].name.clone(),
+                    });
+                }
+                dof_joints.push(j);
+            }
+            arms.push(Arm {
+                side,
+                joints: arm.joints.clone(),
+                q_range: start..dof_joints.len(),
+                pad_link,
+                pad_offset: urdf::pose(arm.pad.xyz, arm.pad.rpy),
+            });
+        }
+
+        // Shape overrides replace the URDF collision of a link.
+        let mut notes = Vec::new();
+        for (link_name, shapes) in &config.collision.shapes {
+            let l = tree.link(link_name).ok_or_else(|| Error::Unknown {
+                path: p(),
+                what: "link",
+                name: link_name.clone(),
+                field: format!("collision.shapes.{link_name}"),
+            })?;
+            let converted = shapes
+                .iter()
+                .enumerate()
+                .map(|(i, s)| {
+                    convert_shape(s).map_err(|m| Error::Invalid {
+                        path: p(),
+                        field: format!("collision.shapes.{link_name}[{i}]"),
+                        message: m,
+                    })
+                })
+                .collect::<Result<Vec<_>, _>>()?;
+            let old = std::mem::replace(&mut tree.links[l].shapes, converted);
+            if let Some(Shape::Mesh { filename }) =
+                old.iter().find(|s| matches!(s, Shape::Mesh { .. }))
+            {
+                notes.push(format!(
+                    "link {link_name}: mesh {filename} replaced by {} override shape(s)",
+                    shapes.len()
+                ));
+            }
+        }
+
+        // Collision pairs.
+        let mut pairs = Vec::new();
+        for (i, [a, b]) in config.collision.pairs.iter().enumerate() {
+            let field = format!("collision.pairs[{i}]");
+            let mut idx = [0usize; 2];
+            for (k, name) in [a, b].into_iter().enumerate() {
+                let l = tree.link(name).ok_or_else(|| Error::Unknown {
+                    path: p(),
+                    what: "link",
+                    name: name.clone(),
+                    field: field.clone(),
+                })?;
+                if tree.path(base, l).is_none() {
+                    return Err(Error::Invalid {
+                        path: p(),
+                        field: field.clone(),
+                        message: format!(
+                            "link `{name}` is not below the base link `{}`",
+                            config.base_link
+                        ),
+                    });
+                }
+                let shapes = &tree.links[l].shapes;
+                if !shapes.iter().any(|s| !matches!(s, Shape::Mesh { .. })) {
+                    return Err(match shapes.first() {
+                        Some(Shape::Mesh { filename }) => Error::MeshWithoutOverride {
+                            path: p(),
+                            link: name.clone(),
+                            mesh: filename.clone(),
+                        },
+                        _ => Error::NoShape {
+                            path: p(),
+                            link: name.clone(),
+                        },
+                    });
+                }
+                idx[k] = l;
+            }
+            if idx[0] == idx[1] || tree.adjacent(idx[0], idx[1]) {
+                return Err(Error::Invalid {
+                    path: p(),
+                    field,
+                    message: format!(
+                        "`{a}` and `{b}` are the same or adjacent links (they always touch): remove the pair"
+                    ),
+                });
+            }
+            pairs.push((idx[0], idx[1]));
+        }
+        // Meshes neither replaced nor used: skipped.
+        for l in &tree.links {
+            if let Some(Shape::Mesh { filename }) =
+                l.shapes.iter().find(|s| matches!(s, Shape::Mesh { .. }))
+                && !config.collision.shapes.contains_key(&l.name)
+            {
+                notes.push(format!(
+                    "link {}: mesh {filename} skipped (not loaded; the link is in no checked pair)",
+                    l.name
+                ));
+            }
+        }
+
+        let mut targets: Vec<usize> = arms.iter().map(|a| a.pad_link).collect();
+        targets.extend(pairs.iter().flat_map(|&(a, b)| [a, b]));
+        for &j in &dof_joints {
+            targets.push(tree.joints[j].child);
+        }
+        let kin = Kinematics::new(&tree, base, dof_joints.clone(), &targets);
+        let collision = CollisionModel::new(&tree, &pairs);
+
+        let lower: Vec<f64> = dof_joints
+            .iter()
+            .map(|&j| tree.joints[j].limits.lower)
+            .collect();
+        let upper: Vec<f64> = dof_joints
+            .iter()
+            .map(|&j| tree.joints[j].limits.upper)
+            .collect();
+        let velocity = dof_joints
+            .iter()
+            .map(|&j| tree.joints[j].limits.velocity)
+            .collect();
+        let mut home: Vec<f64> = lower
+            .iter()
+            .zip(&upper)
+            .map(|(&lo, &hi)| 0.0f64.clamp(lo, hi))
+            .collect();
+        for (name, &v) in &config.home {
+            let i = dof_joints
+                .iter()
+                .position(|&j| tree.joints[j].name == *name)
+                .ok_or_else(|| Error::Unknown {
+                    path: p(),
+                    what: "arm joint",
+                    name: name.clone(),
+                    field: "home".into(),
+                })?;
+            home[i] = v;
+        }
+        let arms: [Arm; 2] = arms.try_into().expect("two arms");
+        Ok(Self {
+            config_path: path.to_path_buf(),
+            urdf_path: PathBuf::new(),
+            pad: config.pad.clone(),
+            config,
+            tree,
+            kin,
+            arms,
+            collision,
+            lower,
+            upper,
+            velocity,
+            home,
+            notes,
+            config_digest: String::new(),
+            urdf_digest: String::new(),
+        })
+    }
+
+    /// Number of configuration coordinates (both arms).
+    pub fn dof(&self) -> usize {
+        self.kin.dof()
+    }
+
+    /// Joint names in q order.
+    pub fn joint_names(&self) -> Vec<&str> {
+        self.kin
+            .dof_joints
+            .iter()
+            .map(|&j| self.tree.joints[j].name.as_str())
+            .collect()
+    }
+
+    /// The arm on `side`.
+    pub fn arm(&self, side: Side) -> &Arm {
+        &self.arms[side.index()]
+    }
+
+    /// Fresh query buffers.
+    pub fn workspace(&self) -> Workspace {
+        Workspace {
+            frames: self.kin.frames(&self.tree),
+            q: vec![0.0; self.dof()],
+        }
+    }
+
+    /// Forward kinematics at `q` into `ws`.
+    pub fn fk(&self, q: &[f64], ws: &mut Workspace) -> Result<(), Error> {
+        if q.len() != self.dof() {
+            return Err(Error::Dof {
+                expected: self.dof(),
+                got: q.len(),
+            });
+        }
+        self.kin.fk(&self.tree, q, &mut ws.frames);
+        ws.q.copy_from_slice(q);
+        Ok(())
+    }
+
+    /// Pose of a link in the base frame (after [`Robot::fk`]); `None` for a
+    /// link the model does not evaluate.
+    pub fn link_pose(&self, ws: &Workspace, link: usize) -> Option<Isometry3<f64>> {
+        self.kin.is_evaluated(link).then(|| ws.frames.poses[link])
+    }
+
+    /// Pad frame pose in the base frame (after [`Robot::fk`]).
+    pub fn pad_pose(&self, ws: &Workspace, side: Side) -> Isometry3<f64> {
+        let arm = self.arm(side);
+        ws.frames.poses[arm.pad_link] * arm.pad_offset
+    }
+
+    /// Geometric Jacobian (6 × dof) of the pad frame origin (after
+    /// [`Robot::fk`]). `out` must be 6 × dof.
+    pub fn pad_jacobian(&self, ws: &Workspace, side: Side, out: &mut Matrix6xX<f64>) {
+        let arm = self.arm(side);
+        let p = self.pad_pose(ws, side).translation.vector;
+        self.kin
+            .jacobian(&self.tree, &ws.frames, arm.pad_link, &p, out);
+    }
+
+    /// Geometric Jacobian (6 × dof) of a point fixed to `link`, given in the
+    /// base frame (after [`Robot::fk`]).
+    pub fn point_jacobian(
+        &self,
+        ws: &Workspace,
+        link: usize,
+        point: &Vector3<f64>,
+        out: &mut Matrix6xX<f64>,
+    ) {
+        self.kin.jacobian(&self.tree, &ws.frames, link, point, out);
+    }
+
+    /// A 6 × dof matrix for Jacobians.
+    pub fn jacobian_buffer(&self) -> Matrix6xX<f64> {
+        Matrix6xX::zeros(self.dof())
+    }
+
+    /// Signed distances of every checked pair (after [`Robot::fk`]).
+    pub fn distances(&self, ws: &Workspace, out: &mut Vec<PairDistance>) {
+        out.clear();
+        for i in 0..self.collision.pairs().len() {
+            out.push(self.collision.distance(&ws.frames, i));
+        }
+    }
+
+    /// Gradient of a pair's signed distance with respect to q (length dof).
+    pub fn distance_gradient(&self, ws: &Workspace, d: &PairDistance, grad: &mut [f64]) {
+        self.collision
+            .gradient(&self.tree, &self.kin, &ws.frames, d, grad);
+    }
+
+    /// The closest checked pair (after [`Robot::fk`]), if any pair is checked.
+    pub fn closest_pair(&self, ws: &Workspace) -> Option<PairDistance> {
+        (0..self.collision.pairs().len())
+            .map(|i| self.collision.distance(&ws.frames, i))
+            .min_by(|a, b| a.distance.total_cmp(&b.distance))
+    }
+
+    /// Name of a link.
+    pub fn link_name(&self, link: usize) -> &str {
+        &self.tree.links[link].name
+    }
+
+    /// Index of the q coordinate of a joint by name.
+    pub fn q_index(&self, joint: &str) -> Option<usize> {
+        self.tree.joint(joint).and_then(|j| self.kin.q_index(j))
+    }
+
+    /// Whether q is within the joint limits (inclusive, with tolerance `tol`).
+    pub fn within_limits(&self, q: &[f64], tol: f64) -> bool {
+        q.iter()
+            .zip(self.lower.iter().zip(&self.upper))
+            .all(|(&v, (&lo, &hi))| v >= lo - tol && v <= hi + tol)
+    }
+}
+
+fn check_arm(
+    tree: &Tree,
+    base: usize,
+    side: Side,
+    arm: &ArmConfig,
+    base_name: &str,
+    path: &Path,
+) -> Result<(usize, Vec<usize>), Error> {
+    let p = || path.to_path_buf();
+    let chain = format!("arms.{}", side.name());
+    let pad_link = tree.link(&arm.pad.link).ok_or_else(|| Error::Unknown {
+        path: p(),
+        what: "link",
+        name: arm.pad.link.clone(),
+        field: format!("{chain}.pad.link"),
+    })?;
+    let links = tree.path(base, pad_link).ok_or_else(|| Error::Chain {
+        path: p(),
+        chain: chain.clone(),
+        base: base_name.to_string(),
+        tip: arm.pad.link.clone(),
+        message: format!("`{}` is not below `{base_name}`", arm.pad.link),
+    })?;
+    // Joints along the path, base outwards.
+    let path_joints: Vec<usize> = links[1..]
+        .iter()
+        .map(|&l| tree.links[l].parent_joint.unwrap())
+        .collect();
+    if arm.joints.is_empty() {
+        return Err(Error::Invalid {
+            path: p(),
+            field: format!("{chain}.joints"),
+            message: "an arm needs at least one joint".into(),
+        });
+    }
+    let mut joints = Vec::new();
+    let mut last_pos = None;
+    for (i, name) in arm.joints.iter().enumerate() {
+        let j = tree.joint(name).ok_or_else(|| Error::Unknown {
+            path: p(),
+            what: "joint",
+            name: name.clone(),
+            field: format!("{chain}.joints[{i}]"),
+        })?;
+        if !tree.joints[j].kind.is_movable() {
+            return Err(Error::BadJoint {
+                path: p(),
+                joint: name.clone(),
+                message: format!("is fixed and cannot be an arm coordinate ({chain}.joints[{i}])"),
+            });
+        }
+        let pos = path_joints
+            .iter()
+            .position(|&x| x == j)
+            .ok_or_else(|| Error::Chain {
+                path: p(),
+                chain: chain.clone(),
+                base: base_name.to_string(),
+                tip: arm.pad.link.clone(),
+                message: format!("joint `{name}` is not on the path from the base to the pad"),
+            })?;
+        if last_pos.is_some_and(|lp| pos <= lp) {
+            return Err(Error::Chain {
+                path: p(),
+                chain: chain.clone(),
+                base: base_name.to_string(),
+                tip: arm.pad.link.clone(),
+                message: format!(
+                    "joint `{name}` is listed out of order (list joints base outwards)"
+                ),
+            });
+        }
+        last_pos = Some(pos);
+        joints.push(j);
+    }
+    Ok((pad_link, joints))
+}
+
+fn convert_shape(s: &ShapeConfig) -> Result<Shape, String> {
+    let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+    let positive = |name: &str, v: f64| {
+        if v.is_finite() && v > 0.0 {
+            Ok(())
+        } else {
+            Err(format!("{name} must be > 0 m, got {v}"))
+        }
+    };
+    match s {
+        ShapeConfig::Capsule { a, b, radius } => {
+            positive("radius", *radius)?;
+            if !finite(a) || !finite(b) {
+                return Err("capsule end points must be finite".into());
+            }
+            Ok(Shape::Capsule {
+                a: Point3::from(*a),
+                b: Point3::from(*b),
+                radius: *radius,
+            })
+        }
+        ShapeConfig::Sphere { center, radius } => {
+            positive("radius", *radius)?;
+            if !finite(center) {
+                return Err("sphere center must be finite".into());
+            }
+            Ok(Shape::Capsule {
+                a: Point3::from(*center),
+                b: Point3::from(*center),
+                radius: *radius,
+            })
+        }
+        ShapeConfig::Box { size, xyz, rpy } => {
+            for &v in size {
+                positive("size", v)?;
+            }
+            if !finite(xyz) || !finite(rpy) {
+                return Err("box pose must be finite".into());
+            }
+            Ok(Shape::Cuboid {
+                pose: urdf::pose(*xyz, *rpy),
+                half_extents: Vector3::from(*size) * 0.5,
+            })
+        }
+        ShapeConfig::Cylinder {
+            radius,
+            length,
+            xyz,
+            rpy,
+        } => {
+            positive("radius", *radius)?;
+            positive("length", *length)?;
+            if !finite(xyz) || !finite(rpy) {
+                return Err("cylinder pose must be finite".into());
+            }
+            Ok(Shape::Cylinder {
+                pose: urdf::pose(*xyz, *rpy),
+                radius: *radius,
+                half_length: length * 0.5,
+            })
+        }
+    }
+}
