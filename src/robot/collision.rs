@@ -234,8 +234,8 @@ impl CollisionModel {
         grad: &mut [f64],
     ) {
         grad.fill(0.0);
-        kin.add_point_gradient(tree, frames, d.link_b, &d.point_b, &d.normal, 1.0, grad);
-        kin.add_point_gradient(tree, frames, d.link_a, &d.point_a, &d.normal, -1.0, grad);
+        kin.add_point_gradient(tree, frames, d.link_b, &d.point_b, &d.normal, grad);
+        kin.add_point_gradient(tree, frames, d.link_a, &d.point_a, &-d.normal, grad);
     }
 }
 

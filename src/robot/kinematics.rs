@@ -264,8 +264,8 @@ impl Kinematics {
         }
     }
 
-    /// Add `sign · nᵀ J_p` (the gradient of n·p for a point p fixed to
-    /// `link`) into `grad` (length dof). Used for collision gradients.
+    /// Add `nᵀ J_p` (the gradient of n·p for a point p fixed to `link`, n
+    /// held constant) into `grad` (length dof). Used for collision gradients.
     pub fn add_point_gradient(
         &self,
         tree: &Tree,
@@ -273,7 +273,6 @@ impl Kinematics {
         link: usize,
         point: &Vector3<f64>,
         n: &Vector3<f64>,
-        sign: f64,
         grad: &mut [f64],
     ) {
         for &j in &self.ancestors[link] {
@@ -284,7 +283,7 @@ impl Kinematics {
                 JointKind::Prismatic => axis,
                 _ => axis.cross(&(point - origin)),
             };
-            grad[col] += sign * n.dot(&v);
+            grad[col] += n.dot(&v);
         }
     }
 

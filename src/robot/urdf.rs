@@ -156,7 +156,9 @@ fn convert(robot: &urdf_rs::Robot, path: &Path) -> Result<Tree, Error> {
                 effort: j.limit.effort,
             },
         };
-        if kind.is_movable() && !(limits.lower <= limits.upper) {
+        if kind.is_movable()
+            && (limits.lower > limits.upper || limits.lower.is_nan() || limits.upper.is_nan())
+        {
             return Err(Error::BadJoint {
                 path: path.to_path_buf(),
                 joint: j.name.clone(),
