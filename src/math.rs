@@ -8,8 +8,10 @@ pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
 }
 
 /// Rotation vector (axis · angle, angle in [0, π]) of a rotation matrix.
+/// Goes through the unit quaternion, which keeps full relative precision for
+/// small angles (the matrix-trace route loses ~half the digits there).
 pub fn rotation_vector(r: &Matrix3<f64>) -> Vector3<f64> {
-    Rotation3::from_matrix_unchecked(*r).scaled_axis()
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*r)).scaled_axis()
 }
 
 /// Rotation matrix of a rotation vector (Rodrigues' formula).
@@ -31,6 +33,13 @@ mod tests {
         let a = Vector3::new(0.3, -1.2, 2.0);
         let b = Vector3::new(-0.7, 0.4, 0.9);
         assert!((skew(&a) * b - a.cross(&b)).norm() < 1e-15);
+    }
+
+    #[test]
+    fn rotation_vector_small_angle_precision() {
+        let w = Vector3::new(1e-6, -2e-6, 0.5e-6);
+        let r = rotation_from_vector(&w);
+        assert!((rotation_vector(&r) - w).norm() < 1e-15);
     }
 
     #[test]

@@ -270,12 +270,16 @@ fn body_distance(
     .ok()
     .flatten()
     .expect("primitive shapes are supported by parry's contact query");
-    (
-        c.dist,
-        from_parry_vec(c.point1),
-        from_parry_vec(c.point2),
-        from_parry_vec(c.normal1),
-    )
+    let (pa, pb) = (from_parry_vec(c.point1), from_parry_vec(c.point2));
+    let gap = pb - pa;
+    // When separated, the witness points' difference is a more accurate
+    // normal than GJK's last search direction.
+    let n = if c.dist > 1e-9 && gap.norm() > 1e-9 {
+        gap.normalize()
+    } else {
+        from_parry_vec(c.normal1)
+    };
+    (n.dot(&gap), pa, pb, n)
 }
 
 /// Closest points of segments p1–q1 and p2–q2 (Ericson, Real-Time Collision
