@@ -157,10 +157,11 @@
       <origin xyz="0 0 -0.006" rpy="0 0 0"/>
       <geometry><cylinder radius="0.025" length="0.012"/></geometry>
     </collision>
-    <!-- pad stack: glove, universal joint, wave spring, load cells -->
+    <!-- pad stack (glove, universal joint, wave spring, load cells): a capsule
+         from the palm (z = -0.070) to the plate (z = -0.012) -->
     <collision>
       <origin xyz="0 0 -0.041" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.012" length="0.058"/></geometry>
+      <geometry><capsule radius="0.012" length="0.034"/></geometry>
     </collision>
   </link>
 
@@ -275,10 +276,11 @@
       <origin xyz="0 0 -0.006" rpy="0 0 0"/>
       <geometry><cylinder radius="0.025" length="0.012"/></geometry>
     </collision>
-    <!-- pad stack: glove, universal joint, wave spring, load cells -->
+    <!-- pad stack (glove, universal joint, wave spring, load cells): a capsule
+         from the palm (z = -0.070) to the plate (z = -0.012) -->
     <collision>
       <origin xyz="0 0 -0.041" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.012" length="0.058"/></geometry>
+      <geometry><capsule radius="0.012" length="0.034"/></geometry>
     </collision>
   </link>
 </robot>

@@ -62,6 +62,8 @@ struct Compiled {
     capsule: Option<(Point3<f64>, Point3<f64>, f64)>,
     parry: Box<dyn ParryShape>,
     local: Isometry3<f64>,
+    /// Bounding sphere (centre in the link frame, radius) for culling.
+    bound: (Point3<f64>, f64),
 }
 
 impl std::fmt::Debug for Compiled {
@@ -74,6 +76,16 @@ impl std::fmt::Debug for Compiled {
 }
 
 fn compile(shape: &Shape) -> Option<Compiled> {
+    let bound = match shape {
+        Shape::Capsule { a, b, radius } => (nalgebra::center(a, b), (b - a).norm() * 0.5 + radius),
+        Shape::Cuboid { pose, half_extents } => (pose * Point3::origin(), half_extents.norm()),
+        Shape::Cylinder {
+            pose,
+            radius,
+            half_length,
+        } => (pose * Point3::origin(), radius.hypot(*half_length)),
+        Shape::Mesh { .. } => return None,
+    };
     Some(match shape {
         Shape::Capsule { a, b, radius } => Compiled {
             capsule: Some((*a, *b, *radius)),
@@ -91,11 +103,13 @@ fn compile(shape: &Shape) -> Option<Compiled> {
             } else {
                 Isometry3::identity()
             },
+            bound,
         },
         Shape::Cuboid { pose, half_extents } => Compiled {
             capsule: None,
             parry: Box::new(Cuboid::new(to_parry_vec(half_extents))),
             local: *pose,
+            bound,
         },
         Shape::Cylinder {
             pose,
@@ -107,6 +121,7 @@ fn compile(shape: &Shape) -> Option<Compiled> {
             parry: Box::new(Cylinder::new(*half_length, *radius)),
             local: pose
                 * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2),
+            bound,
         },
         Shape::Mesh { .. } => return None,
     })
@@ -202,25 +217,44 @@ impl CollisionModel {
     }
 
     /// Signed distance of pair `index` (the minimum over its shape pairs).
+    /// Exact capsule pairs go first; a parry query is skipped when the
+    /// bounding spheres prove it cannot beat the best distance so far.
     pub fn distance(&self, frames: &Frames, index: usize) -> PairDistance {
         let pair = &self.pairs[index];
-        let mut best: Option<PairDistance> = None;
-        for &(i, j) in &pair.bodies {
-            let d = body_distance(&self.bodies[i], &self.bodies[j], frames);
-            let better = best.is_none_or(|b| d.0 < b.distance);
-            if better {
-                best = Some(PairDistance {
-                    pair: index,
-                    link_a: pair.link_a,
-                    link_b: pair.link_b,
-                    distance: d.0,
-                    point_a: d.1,
-                    point_b: d.2,
-                    normal: d.3,
-                });
+        let mut best: Option<(f64, Vector3<f64>, Vector3<f64>, Vector3<f64>)> = None;
+        for pass in 0..2 {
+            for &(i, j) in &pair.bodies {
+                let (a, b) = (&self.bodies[i], &self.bodies[j]);
+                let exact = a.shape.capsule.is_some() && b.shape.capsule.is_some();
+                if exact != (pass == 0) {
+                    continue;
+                }
+                if let Some(bd) = best
+                    && !exact
+                {
+                    let ca = frames.poses[a.link] * a.shape.bound.0;
+                    let cb = frames.poses[b.link] * b.shape.bound.0;
+                    let lower = (cb - ca).norm() - a.shape.bound.1 - b.shape.bound.1;
+                    if lower >= bd.0 {
+                        continue;
+                    }
+                }
+                let d = body_distance(a, b, frames);
+                if best.is_none_or(|bd| d.0 < bd.0) {
+                    best = Some(d);
+                }
             }
         }
-        best.expect("every checked pair has shapes")
+        let d = best.expect("every checked pair has shapes");
+        PairDistance {
+            pair: index,
+            link_a: pair.link_a,
+            link_b: pair.link_b,
+            distance: d.0,
+            point_a: d.1,
+            point_b: d.2,
+            normal: d.3,
+        }
     }
 
     /// Gradient of a pair's signed distance with respect to q, written into

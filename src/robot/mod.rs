@@ -87,8 +87,14 @@ pub enum Error {
         link: String,
         mesh: String,
     },
-    #[error("{path}: link `{link}` is in a collision pair but has no collision shape")]
-    NoShape { path: PathBuf, link: String },
+    #[error(
+        "{path}: {field}: link `{link}` has no collision shape (add one under collision.shapes.{link})"
+    )]
+    NoShape {
+        path: PathBuf,
+        link: String,
+        field: String,
+    },
     #[error("{path}: {field}: {message}")]
     Invalid {
         path: PathBuf,

@@ -218,6 +218,18 @@ impl Robot {
                         ),
                     });
                 }
+                idx[k] = l;
+            }
+            if idx[0] == idx[1] || tree.adjacent(idx[0], idx[1]) {
+                return Err(Error::Invalid {
+                    path: p(),
+                    field,
+                    message: format!(
+                        "`{a}` and `{b}` are the same or adjacent links (they always touch): remove the pair"
+                    ),
+                });
+            }
+            for (&l, name) in idx.iter().zip([a, b]) {
                 let shapes = &tree.links[l].shapes;
                 if !shapes.iter().any(|s| !matches!(s, Shape::Mesh { .. })) {
                     return Err(match shapes.first() {
@@ -229,19 +241,10 @@ impl Robot {
                         _ => Error::NoShape {
                             path: p(),
                             link: name.clone(),
+                            field: field.clone(),
                         },
                     });
                 }
-                idx[k] = l;
-            }
-            if idx[0] == idx[1] || tree.adjacent(idx[0], idx[1]) {
-                return Err(Error::Invalid {
-                    path: p(),
-                    field,
-                    message: format!(
-                        "`{a}` and `{b}` are the same or adjacent links (they always touch): remove the pair"
-                    ),
-                });
             }
             pairs.push((idx[0], idx[1]));
         }

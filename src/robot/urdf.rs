@@ -25,11 +25,59 @@ pub fn load(path: &Path) -> Result<Tree, Error> {
 
 /// Convert URDF text; `path` is used in error messages only.
 pub fn parse(text: &str, path: &Path) -> Result<Tree, Error> {
+    check_xml(text).map_err(|message| Error::Urdf {
+        path: path.to_path_buf(),
+        message,
+    })?;
     let robot = urdf_rs::read_from_string(text).map_err(|e| Error::Urdf {
         path: path.to_path_buf(),
         message: e.to_string(),
     })?;
     convert(&robot, path)
+}
+
+/// Well-formedness pre-check that reports the line and column of the first
+/// XML error (urdf-rs's own messages carry no position).
+fn check_xml(text: &str) -> Result<(), String> {
+    let mut reader = quick_xml::Reader::from_str(text);
+    let mut depth = 0usize;
+    loop {
+        let before = reader.buffer_position() as usize;
+        match reader.read_event() {
+            Ok(quick_xml::events::Event::Start(_)) => depth += 1,
+            Ok(quick_xml::events::Event::End(_)) => depth = depth.saturating_sub(1),
+            Ok(quick_xml::events::Event::Eof) => {
+                return if depth == 0 {
+                    Ok(())
+                } else {
+                    let (l, c) = line_col(text, text.len());
+                    Err(format!(
+                        "line {l}, column {c}: unexpected end of file ({depth} element(s) not closed)"
+                    ))
+                };
+            }
+            Ok(_) => {}
+            Err(e) => {
+                let at = (reader.error_position() as usize)
+                    .max(before)
+                    .min(text.len());
+                let (l, c) = line_col(text, at);
+                return Err(format!("line {l}, column {c}: {e}"));
+            }
+        }
+    }
+}
+
+/// 1-based line and column (in characters) of a byte offset.
+fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let mut off = offset.min(text.len());
+    while !text.is_char_boundary(off) {
+        off -= 1;
+    }
+    let before = &text[..off];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, col)
 }
 
 /// URDF pose (xyz, rpy with R = Rz(yaw)·Ry(pitch)·Rx(roll)) → isometry.
