@@ -221,7 +221,7 @@ impl CollisionModel {
     /// bounding spheres prove it cannot beat the best distance so far.
     pub fn distance(&self, frames: &Frames, index: usize) -> PairDistance {
         let pair = &self.pairs[index];
-        let mut best: Option<(f64, Vector3<f64>, Vector3<f64>, Vector3<f64>)> = None;
+        let mut best: Option<Witness> = None;
         for pass in 0..2 {
             for &(i, j) in &pair.bodies {
                 let (a, b) = (&self.bodies[i], &self.bodies[j]);
@@ -274,11 +274,9 @@ impl CollisionModel {
 }
 
 /// (distance, point on a, point on b, normal a→b), base frame.
-fn body_distance(
-    a: &Body,
-    b: &Body,
-    frames: &Frames,
-) -> (f64, Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+type Witness = (f64, Vector3<f64>, Vector3<f64>, Vector3<f64>);
+
+fn body_distance(a: &Body, b: &Body, frames: &Frames) -> Witness {
     let pa = &frames.poses[a.link];
     let pb = &frames.poses[b.link];
     if let (Some((a0, a1, ra)), Some((b0, b1, rb))) = (&a.shape.capsule, &b.shape.capsule) {
