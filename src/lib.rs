@@ -12,6 +12,7 @@ pub mod contact;
 pub mod io;
 pub mod math;
 pub mod pad;
+pub mod plan;
 pub mod robot;
 pub mod sensing;
 pub mod yaml;
