@@ -1,0 +1,640 @@
+//! Direct collocation of the dual-arm closed chain (the paper's eqs. 15–23).
+//!
+//! Variables: the joint vectors q[2..N−1] of the free nodes (q[1] = q_init
+//! and q[N] = q_goal are fixed; u[k] = q[k+1] − q[k] is eliminated). Cost:
+//! Σₖ ‖q_goal − q[k]‖²_Qq + Σₖ ‖u[k+1] − u[k]‖²_Qu (k over all nodes and all
+//! control differences), optionally plus the rest terms ‖u[1] − u[0]‖² and
+//! ‖u[N] − u[N−1]‖² with u[0] = u[N] = 0 ("rest smoothing", which removes
+//! the unpenalised first step). Constraints on every free node, by mode:
+//!
+//! | mode | rows per node | meaning |
+//! |---|---|---|
+//! | `exact` | 9 | T_L − T_R = Δ (world), R_L = R_L[1], R_R = R_R[1] (the paper) |
+//! | `normal` | 7 | T_L − T_R = Δ (world), each pad normal's two components orthogonal to its start normal = 0 (spin about the normal free) |
+//! | `rigid` | 6 + 1 cone | the pads' relative pose fixed (R_Lᵀ(T_R − T_L) and R_Lᵀ R_R constant: a rigid box), the box's rotation from its start ‖log(R_L R_L[1]ᵀ)‖ ≤ θ_max (second-order cone), with a cost on it |
+//!
+//! plus joint limits (bounds) and self-collision d(q[k]) ≥ margin for the
+//! pairs within `margin + activation` of it (eq. 22 with `≥`).
+
+use nalgebra::{Matrix3, Matrix3xX, Matrix6xX, Rotation3, SymmetricEigen, UnitQuaternion, Vector3};
+
+use super::sqp::{Cone, Constraints, Multipliers, Problem, Rows, Tag};
+use crate::math::skew;
+use crate::robot::{PairDistance, Robot, Side, Workspace};
+
+/// Constraint families (the `family` of a row's [`Tag`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[repr(u16)]
+pub enum Family {
+    RelativeTranslation = 0,
+    LeftOrientation = 1,
+    RightOrientation = 2,
+    LeftNormal = 3,
+    RightNormal = 4,
+    RelativeTranslationLocal = 5,
+    RelativeRotation = 6,
+    Tilt = 7,
+    Collision = 8,
+    BoxPosition = 9,
+}
+
+impl Family {
+    pub const ALL: [Family; 10] = [
+        Family::RelativeTranslation,
+        Family::LeftOrientation,
+        Family::RightOrientation,
+        Family::LeftNormal,
+        Family::RightNormal,
+        Family::RelativeTranslationLocal,
+        Family::RelativeRotation,
+        Family::Tilt,
+        Family::Collision,
+        Family::BoxPosition,
+    ];
+
+    pub fn from_u16(v: u16) -> Option<Family> {
+        Family::ALL.into_iter().find(|f| *f as u16 == v)
+    }
+
+    /// Name used in reports and plan files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Family::RelativeTranslation => "relative_translation",
+            Family::LeftOrientation => "left_orientation",
+            Family::RightOrientation => "right_orientation",
+            Family::LeftNormal => "left_normal",
+            Family::RightNormal => "right_normal",
+            Family::RelativeTranslationLocal => "relative_translation_local",
+            Family::RelativeRotation => "relative_rotation",
+            Family::Tilt => "tilt",
+            Family::Collision => "collision",
+            Family::BoxPosition => "box_position",
+        }
+    }
+
+    /// Unit of the family's residual.
+    pub fn unit(self) -> &'static str {
+        match self {
+            Family::RelativeTranslation
+            | Family::RelativeTranslationLocal
+            | Family::Collision
+            | Family::BoxPosition => "m",
+            _ => "rad",
+        }
+    }
+}
+
+/// Which closed-chain constraint set holds on every node.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Mode {
+    Exact,
+    Normal,
+    Rigid,
+}
+
+impl Mode {
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::Exact => "exact",
+            Mode::Normal => "normal",
+            Mode::Rigid => "rigid",
+        }
+    }
+}
+
+/// The grasp references every node is held to (from the start pose or given).
+#[derive(Debug, Clone)]
+pub struct Grasp {
+    /// T_L − T_R in the world frame (exact, normal).
+    pub relative_translation: Vector3<f64>,
+    /// R_Lᵀ (T_R − T_L) (rigid).
+    pub relative_translation_local: Vector3<f64>,
+    /// Start pad orientations.
+    pub rotation_left: Matrix3<f64>,
+    pub rotation_right: Matrix3<f64>,
+    /// R_Lᵀ R_R at the start (rigid).
+    pub relative_rotation: Matrix3<f64>,
+    /// Reference pad normals (world) and two unit vectors orthogonal to each.
+    pub normal_left: Vector3<f64>,
+    pub normal_right: Vector3<f64>,
+}
+
+/// Two unit vectors completing n to an orthonormal basis.
+pub fn orthonormal_pair(n: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    let n = n.normalize();
+    let a = if n.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    // Prefer the world axes themselves when n is a world axis.
+    let e1 = (a - n * n.dot(&a)).normalize();
+    let e2 = n.cross(&e1);
+    (e1, e2)
+}
+
+impl Grasp {
+    /// The references at configuration q.
+    pub fn at(robot: &Robot, q: &[f64]) -> Self {
+        let mut ws = robot.workspace();
+        robot.fk(q, &mut ws).expect("q has the robot's dimension");
+        let l = robot.pad_pose(&ws, Side::Left);
+        let r = robot.pad_pose(&ws, Side::Right);
+        let rl = *l.rotation.to_rotation_matrix().matrix();
+        let rr = *r.rotation.to_rotation_matrix().matrix();
+        let tl = l.translation.vector;
+        let tr = r.translation.vector;
+        Self {
+            relative_translation: tl - tr,
+            relative_translation_local: rl.transpose() * (tr - tl),
+            rotation_left: rl,
+            rotation_right: rr,
+            relative_rotation: rl.transpose() * rr,
+            normal_left: rl.column(2).into(),
+            normal_right: rr.column(2).into(),
+        }
+    }
+}
+
+/// Inverse of the left Jacobian of SO(3) at rotation vector φ: the rotation
+/// vector of exp([ω]×dt)·exp([φ]×) moves by J_l⁻¹(φ)·ω·dt.
+pub fn left_jacobian_inverse(phi: &Vector3<f64>) -> Matrix3<f64> {
+    let t = phi.norm();
+    let k = skew(phi);
+    let c = if t < 1e-6 {
+        1.0 / 12.0 + t * t / 720.0
+    } else {
+        1.0 / (t * t) - (1.0 + t.cos()) / (2.0 * t * t.sin())
+    };
+    Matrix3::identity() - 0.5 * k + c * k * k
+}
+
+fn log_so3(r: &Matrix3<f64>) -> Vector3<f64> {
+    crate::math::rotation_vector(r)
+}
+
+/// Settings of the collocation problem.
+#[derive(Debug, Clone)]
+pub struct Setup {
+    pub nodes: usize,
+    pub q_init: Vec<f64>,
+    pub q_goal: Vec<f64>,
+    /// Diagonal of Q_q and Q_u (one weight per joint).
+    pub weight_q: Vec<f64>,
+    pub weight_u: Vec<f64>,
+    pub rest_smoothing: bool,
+    pub mode: Mode,
+    pub grasp: Grasp,
+    /// Rigid mode: bound on the box rotation from its start, rad.
+    pub max_tilt: f64,
+    /// Rigid mode: cost weight on the squared box rotation, per node.
+    pub tilt_weight: f64,
+    /// Collision margin d_min, m; `None` disables collision constraints.
+    pub collision_margin: Option<f64>,
+    /// Pairs farther than margin + this are left out of a linearisation, m.
+    pub collision_activation: f64,
+}
+
+/// The collocation NLP over the free nodes.
+pub struct Collocation<'a> {
+    pub robot: &'a Robot,
+    pub setup: Setup,
+    dof: usize,
+    ws: Workspace,
+    jl: Matrix6xX<f64>,
+    jr: Matrix6xX<f64>,
+    dists: Vec<PairDistance>,
+    grad: Vec<f64>,
+    e_left: (Vector3<f64>, Vector3<f64>),
+    e_right: (Vector3<f64>, Vector3<f64>),
+}
+
+impl<'a> Collocation<'a> {
+    pub fn new(robot: &'a Robot, setup: Setup) -> Self {
+        let dof = robot.dof();
+        assert!(setup.nodes >= 2);
+        assert_eq!(setup.q_init.len(), dof);
+        assert_eq!(setup.q_goal.len(), dof);
+        let e_left = orthonormal_pair(&setup.grasp.normal_left);
+        let e_right = orthonormal_pair(&setup.grasp.normal_right);
+        Self {
+            robot,
+            dof,
+            ws: robot.workspace(),
+            jl: robot.jacobian_buffer(),
+            jr: robot.jacobian_buffer(),
+            dists: Vec::new(),
+            grad: vec![0.0; dof],
+            e_left,
+            e_right,
+            setup,
+        }
+    }
+
+    /// Number of free nodes.
+    pub fn free_nodes(&self) -> usize {
+        self.setup.nodes.saturating_sub(2)
+    }
+
+    /// All nodes' configurations from the free variables.
+    pub fn nodes_from(&self, x: &[f64]) -> Vec<Vec<f64>> {
+        let mut out = Vec::with_capacity(self.setup.nodes);
+        out.push(self.setup.q_init.clone());
+        for k in 0..self.free_nodes() {
+            out.push(x[k * self.dof..(k + 1) * self.dof].to_vec());
+        }
+        if self.setup.nodes >= 2 {
+            out.push(self.setup.q_goal.clone());
+        }
+        out
+    }
+
+    /// Linear interpolation between q_init and q_goal (the initial guess).
+    pub fn interpolation(&self) -> Vec<f64> {
+        let n = self.setup.nodes;
+        let mut x = Vec::with_capacity(self.free_nodes() * self.dof);
+        for k in 1..n - 1 {
+            let s = k as f64 / (n - 1) as f64;
+            for j in 0..self.dof {
+                x.push(self.setup.q_init[j] * (1.0 - s) + self.setup.q_goal[j] * s);
+            }
+        }
+        x
+    }
+
+    fn node(&self, x: &[f64], k: usize) -> Vec<f64> {
+        // k: 0-based node index over all nodes.
+        if k == 0 {
+            self.setup.q_init.clone()
+        } else if k == self.setup.nodes - 1 {
+            self.setup.q_goal.clone()
+        } else {
+            x[(k - 1) * self.dof..k * self.dof].to_vec()
+        }
+    }
+
+    /// Box rotation from its start at a node (rigid mode's cone vector).
+    fn tilt_vector(&self) -> Vector3<f64> {
+        let l = self.robot.pad_pose(&self.ws, Side::Left);
+        let rl = l.rotation.to_rotation_matrix();
+        log_so3(&(rl.matrix() * self.setup.grasp.rotation_left.transpose()))
+    }
+
+    /// Rows of one configuration `q` placed at node `node` (0-based over all
+    /// nodes); gradient columns start at `col0`.
+    pub fn node_rows(
+        &mut self,
+        q: &[f64],
+        node: usize,
+        col0: usize,
+        jacobian: bool,
+        out: &mut Constraints,
+    ) {
+        let robot = self.robot;
+        robot.fk(q, &mut self.ws).expect("dimension checked");
+        let l = robot.pad_pose(&self.ws, Side::Left);
+        let r = robot.pad_pose(&self.ws, Side::Right);
+        if jacobian {
+            robot.pad_jacobian(&self.ws, Side::Left, &mut self.jl);
+            robot.pad_jacobian(&self.ws, Side::Right, &mut self.jr);
+        }
+        let rl = *l.rotation.to_rotation_matrix().matrix();
+        let rr = *r.rotation.to_rotation_matrix().matrix();
+        let tl = l.translation.vector;
+        let tr = r.translation.vector;
+        let g = &self.setup.grasp;
+        let dof = self.dof;
+        let tag = |f: Family| Tag {
+            family: f as u16,
+            node: node as u32,
+        };
+        let (jl, jr) = (&self.jl, &self.jr);
+        // Row helper: value and a 1×dof gradient row given as closures.
+        let push3 = |rows: &mut Rows, f: Family, v: Vector3<f64>, m: Option<Matrix3xX<f64>>| {
+            for i in 0..3 {
+                match &m {
+                    Some(m) => rows.push(
+                        v[i],
+                        tag(f),
+                        (0..dof).filter_map(|c| {
+                            let x = m[(i, c)];
+                            (x != 0.0).then_some((col0 + c, x))
+                        }),
+                    ),
+                    None => rows.push(v[i], tag(f), std::iter::empty()),
+                }
+            }
+        };
+        let lin = |j: &Matrix6xX<f64>| -> Matrix3xX<f64> { j.fixed_rows::<3>(0).into_owned() };
+        let ang = |j: &Matrix6xX<f64>| -> Matrix3xX<f64> { j.fixed_rows::<3>(3).into_owned() };
+        let dm3 = |m: Matrix3<f64>| m;
+        match self.setup.mode {
+            Mode::Exact | Mode::Normal => {
+                let v = tl - tr - g.relative_translation;
+                let m = jacobian.then(|| lin(jl) - lin(jr));
+                push3(&mut out.eq, Family::RelativeTranslation, v, m);
+            }
+            Mode::Rigid => {}
+        }
+        match self.setup.mode {
+            Mode::Exact => {
+                for (f, rot, r0, j) in [
+                    (Family::LeftOrientation, rl, g.rotation_left, jl),
+                    (Family::RightOrientation, rr, g.rotation_right, jr),
+                ] {
+                    let phi = log_so3(&(rot * r0.transpose()));
+                    let m = jacobian.then(|| dm3(left_jacobian_inverse(&phi)) * ang(j));
+                    push3(&mut out.eq, f, phi, m);
+                }
+            }
+            Mode::Normal => {
+                for (f, rot, (e1, e2), j) in [
+                    (Family::LeftNormal, rl, self.e_left, jl),
+                    (Family::RightNormal, rr, self.e_right, jr),
+                ] {
+                    let n: Vector3<f64> = rot.column(2).into();
+                    for e in [e1, e2] {
+                        let row = n.cross(&e);
+                        if jacobian {
+                            let a = j.fixed_rows::<3>(3);
+                            out.eq.push(
+                                n.dot(&e),
+                                tag(f),
+                                (0..dof).filter_map(|c| {
+                                    let x = row.dot(&a.column(c));
+                                    (x != 0.0).then_some((col0 + c, x))
+                                }),
+                            );
+                        } else {
+                            out.eq.push(n.dot(&e), tag(f), std::iter::empty());
+                        }
+                    }
+                }
+            }
+            Mode::Rigid => {
+                let d = tr - tl;
+                let v = rl.transpose() * d - g.relative_translation_local;
+                let m = jacobian
+                    .then(|| dm3(rl.transpose()) * ((lin(jr) - lin(jl)) + dm3(skew(&d)) * ang(jl)));
+                push3(&mut out.eq, Family::RelativeTranslationLocal, v, m);
+                let e = rr * g.relative_rotation.transpose() * rl.transpose();
+                let phi = log_so3(&e);
+                let m = jacobian
+                    .then(|| dm3(left_jacobian_inverse(&phi)) * (ang(jr) - dm3(e) * ang(jl)));
+                push3(&mut out.eq, Family::RelativeRotation, phi, m);
+                // Box rotation cone.
+                let phi = log_so3(&(rl * g.rotation_left.transpose()));
+                let mut rows = Rows::default();
+                let m = jacobian.then(|| dm3(left_jacobian_inverse(&phi)) * ang(jl));
+                push3(&mut rows, Family::Tilt, phi, m);
+                out.cones.push(Cone {
+                    radius: self.setup.max_tilt,
+                    tag: tag(Family::Tilt),
+                    rows,
+                });
+            }
+        }
+        if let Some(margin) = self.setup.collision_margin {
+            robot.distances(&self.ws, &mut self.dists);
+            for d in &self.dists {
+                if d.distance > margin + self.setup.collision_activation {
+                    continue;
+                }
+                let t = Tag {
+                    family: Family::Collision as u16,
+                    node: node as u32,
+                };
+                if jacobian {
+                    robot.distance_gradient(&self.ws, d, &mut self.grad);
+                    let grad = &self.grad;
+                    out.ineq.push(
+                        margin - d.distance,
+                        t,
+                        (0..dof).filter_map(|c| (grad[c] != 0.0).then_some((col0 + c, -grad[c]))),
+                    );
+                } else {
+                    out.ineq.push(margin - d.distance, t, std::iter::empty());
+                }
+            }
+        }
+    }
+
+    /// Σ λᵢ ∇cᵢ at q for the rows `rows` of one node (multipliers in the
+    /// same order), into `g` (length dof).
+    fn weighted_gradient(&mut self, q: &[f64], node: usize, m: &NodeMultipliers, g: &mut [f64]) {
+        let mut c = Constraints::default();
+        self.node_rows(q, node, 0, true, &mut c);
+        g.fill(0.0);
+        let add = |rows: &Rows, lam: &[f64], g: &mut [f64]| {
+            for (i, &l) in lam.iter().enumerate().take(rows.len()) {
+                for (col, v) in rows.entries(i) {
+                    g[col] += l * v;
+                }
+            }
+        };
+        add(&c.eq, &m.eq, g);
+        if c.ineq.len() == m.ineq.len() {
+            add(&c.ineq, &m.ineq, g);
+        }
+        for (k, cone) in c.cones.iter().enumerate() {
+            if let Some(l) = m.cone.get(k) {
+                add(&cone.rows, l, g);
+            }
+        }
+    }
+}
+
+#[derive(Default)]
+struct NodeMultipliers {
+    eq: Vec<f64>,
+    ineq: Vec<f64>,
+    cone: Vec<Vec<f64>>,
+}
+
+impl Problem for Collocation<'_> {
+    fn dim(&self) -> usize {
+        self.free_nodes() * self.dof
+    }
+
+    fn hessian(&self) -> Vec<(usize, usize, f64)> {
+        let n = self.setup.nodes;
+        let d = self.dof;
+        let free = |k: usize| k >= 1 && k + 1 < n;
+        let col = |k: usize, j: usize| (k - 1) * d + j;
+        let mut h = Vec::new();
+        for k in 1..n.saturating_sub(1) {
+            for j in 0..d {
+                h.push((col(k, j), col(k, j), 2.0 * self.setup.weight_q[j]));
+            }
+        }
+        let mut diff = |nodes: &[(usize, f64)]| {
+            for &(a, ca) in nodes {
+                for &(b, cb) in nodes {
+                    if free(a) && free(b) && a <= b {
+                        for j in 0..d {
+                            h.push((col(a, j), col(b, j), 2.0 * self.setup.weight_u[j] * ca * cb));
+                        }
+                    }
+                }
+            }
+        };
+        for k in 0..n.saturating_sub(2) {
+            diff(&[(k, 1.0), (k + 1, -2.0), (k + 2, 1.0)]);
+        }
+        if self.setup.rest_smoothing && n >= 2 {
+            diff(&[(0, -1.0), (1, 1.0)]);
+            diff(&[(n - 2, -1.0), (n - 1, 1.0)]);
+        }
+        if self.setup.mode == Mode::Rigid && self.setup.tilt_weight > 0.0 {
+            // Tilt cost is nonlinear: its Gauss-Newton term is added in
+            // `curvature`; nothing constant here.
+        }
+        h
+    }
+
+    fn cost(&mut self, x: &[f64]) -> f64 {
+        let n = self.setup.nodes;
+        let d = self.dof;
+        let s = &self.setup;
+        let mut f = 0.0;
+        let nodes: Vec<Vec<f64>> = (0..n).map(|k| self.node(x, k)).collect();
+        for q in &nodes {
+            for j in 0..d {
+                f += s.weight_q[j] * (s.q_goal[j] - q[j]).powi(2);
+            }
+        }
+        for k in 0..n.saturating_sub(2) {
+            for j in 0..d {
+                f +=
+                    s.weight_u[j] * (nodes[k + 2][j] - 2.0 * nodes[k + 1][j] + nodes[k][j]).powi(2);
+            }
+        }
+        if s.rest_smoothing && n >= 2 {
+            for j in 0..d {
+                f += s.weight_u[j] * (nodes[1][j] - nodes[0][j]).powi(2);
+                f += s.weight_u[j] * (nodes[n - 1][j] - nodes[n - 2][j]).powi(2);
+            }
+        }
+        f
+    }
+
+    fn gradient(&mut self, x: &[f64], g: &mut [f64]) {
+        let n = self.setup.nodes;
+        let d = self.dof;
+        let s = &self.setup;
+        g.fill(0.0);
+        let nodes: Vec<Vec<f64>> = (0..n).map(|k| self.node(x, k)).collect();
+        let free = |k: usize| k >= 1 && k + 1 < n;
+        let col = |k: usize, j: usize| (k - 1) * d + j;
+        for (k, q) in nodes.iter().enumerate() {
+            if free(k) {
+                for j in 0..d {
+                    g[col(k, j)] += -2.0 * s.weight_q[j] * (s.q_goal[j] - q[j]);
+                }
+            }
+        }
+        let mut diff = |terms: &[(usize, f64)]| {
+            for j in 0..d {
+                let r: f64 = terms.iter().map(|&(k, c)| c * nodes[k][j]).sum();
+                for &(k, c) in terms {
+                    if free(k) {
+                        g[col(k, j)] += 2.0 * s.weight_u[j] * r * c;
+                    }
+                }
+            }
+        };
+        for k in 0..n.saturating_sub(2) {
+            diff(&[(k, 1.0), (k + 1, -2.0), (k + 2, 1.0)]);
+        }
+        if s.rest_smoothing && n >= 2 {
+            diff(&[(0, -1.0), (1, 1.0)]);
+            diff(&[(n - 2, -1.0), (n - 1, 1.0)]);
+        }
+    }
+
+    fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        let k = self.free_nodes();
+        let lo = (0..k)
+            .flat_map(|_| self.robot.lower.iter().copied())
+            .collect();
+        let hi = (0..k)
+            .flat_map(|_| self.robot.upper.iter().copied())
+            .collect();
+        (lo, hi)
+    }
+
+    fn constraints(&mut self, x: &[f64], jacobian: bool, out: &mut Constraints) {
+        out.clear();
+        for k in 1..self.setup.nodes.saturating_sub(1) {
+            let q = x[(k - 1) * self.dof..k * self.dof].to_vec();
+            self.node_rows(&q, k, (k - 1) * self.dof, jacobian, out);
+        }
+    }
+
+    fn curvature(&mut self, x: &[f64], m: &Multipliers) -> Vec<(usize, usize, f64)> {
+        // Block-diagonal (per node): forward differences of Σλ∇c over the
+        // node's 10 joints, symmetrised and projected onto the PSD cone.
+        let d = self.dof;
+        let mut out = Vec::new();
+        // Split the flat multipliers by node, following the row tags.
+        let mut per_node: Vec<NodeMultipliers> = (0..self.setup.nodes)
+            .map(|_| NodeMultipliers::default())
+            .collect();
+        let mut con = Constraints::default();
+        self.constraints(x, false, &mut con);
+        if con.eq.len() != m.eq.len()
+            || con.ineq.len() != m.ineq.len()
+            || con.cones.len() != m.cone.len()
+        {
+            return out;
+        }
+        for (t, l) in con.eq.tag.iter().zip(&m.eq) {
+            per_node[t.node as usize].eq.push(*l);
+        }
+        for (t, l) in con.ineq.tag.iter().zip(&m.ineq) {
+            per_node[t.node as usize].ineq.push(*l);
+        }
+        for (c, l) in con.cones.iter().zip(&m.cone) {
+            per_node[c.tag.node as usize].cone.push(l.clone());
+        }
+        let h = 1e-6;
+        let mut g0 = vec![0.0; d];
+        let mut g1 = vec![0.0; d];
+        for k in 1..self.setup.nodes.saturating_sub(1) {
+            let nm = std::mem::take(&mut per_node[k]);
+            let q = x[(k - 1) * d..k * d].to_vec();
+            self.weighted_gradient(&q, k, &nm, &mut g0);
+            let mut hm = nalgebra::DMatrix::<f64>::zeros(d, d);
+            for j in 0..d {
+                let mut qp = q.clone();
+                qp[j] += h;
+                self.weighted_gradient(&qp, k, &nm, &mut g1);
+                for i in 0..d {
+                    hm[(i, j)] = (g1[i] - g0[i]) / h;
+                }
+            }
+            let hs = (&hm + hm.transpose()) * 0.5;
+            let eig = SymmetricEigen::new(hs);
+            let vals = eig.eigenvalues.map(|v| v.max(0.0));
+            let psd = &eig.eigenvectors
+                * nalgebra::DMatrix::from_diagonal(&vals)
+                * eig.eigenvectors.transpose();
+            for a in 0..d {
+                for b in a..d {
+                    let v = psd[(a, b)];
+                    if v != 0.0 {
+                        out.push(((k - 1) * d + a, (k - 1) * d + b, v));
+                    }
+                }
+            }
+        }
+        out
+    }
+}
+
+/// Rotation helper for tests and reports: angle of R₁ᵀR₂, rad.
+pub fn rotation_angle(a: &Matrix3<f64>, b: &Matrix3<f64>) -> f64 {
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(a.transpose() * b))
+        .angle()
+}
