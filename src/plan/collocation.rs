@@ -16,6 +16,8 @@
 //! plus joint limits (bounds) and self-collision d(q[k]) ≥ margin for the
 //! pairs within `margin + activation` of it (eq. 22 with `≥`).
 
+#![allow(clippy::needless_range_loop)] // joint-index loops mirror the equations
+
 use nalgebra::{Matrix3, Matrix3xX, Matrix6xX, Rotation3, SymmetricEigen, UnitQuaternion, Vector3};
 
 use super::sqp::{Cone, Constraints, Multipliers, Problem, Rows, Tag};
@@ -274,11 +276,22 @@ impl<'a> Collocation<'a> {
         }
     }
 
-    /// Box rotation from its start at a node (rigid mode's cone vector).
-    fn tilt_vector(&self) -> Vector3<f64> {
+    /// Box rotation from its start at q (rigid mode's cone vector) and, if
+    /// asked, its Jacobian J_l⁻¹(φ)·J_ω,L (3 × dof).
+    fn tilt(&mut self, q: &[f64], jacobian: bool) -> (Vector3<f64>, Option<Matrix3xX<f64>>) {
+        self.robot.fk(q, &mut self.ws).expect("dimension checked");
         let l = self.robot.pad_pose(&self.ws, Side::Left);
         let rl = l.rotation.to_rotation_matrix();
-        log_so3(&(rl.matrix() * self.setup.grasp.rotation_left.transpose()))
+        let phi = log_so3(&(rl.matrix() * self.setup.grasp.rotation_left.transpose()));
+        let j = jacobian.then(|| {
+            self.robot.pad_jacobian(&self.ws, Side::Left, &mut self.jl);
+            left_jacobian_inverse(&phi) * self.jl.fixed_rows::<3>(3)
+        });
+        (phi, j)
+    }
+
+    fn tilt_cost_active(&self) -> bool {
+        self.setup.mode == Mode::Rigid && self.setup.tilt_weight > 0.0
     }
 
     /// Rows of one configuration `q` placed at node `node` (0-based over all
@@ -486,10 +499,8 @@ impl Problem for Collocation<'_> {
             diff(&[(0, -1.0), (1, 1.0)]);
             diff(&[(n - 2, -1.0), (n - 1, 1.0)]);
         }
-        if self.setup.mode == Mode::Rigid && self.setup.tilt_weight > 0.0 {
-            // Tilt cost is nonlinear: its Gauss-Newton term is added in
-            // `curvature`; nothing constant here.
-        }
+        // The rigid mode's tilt cost is not quadratic: its Gauss-Newton
+        // Hessian 2w·JᵀJ is added in `curvature`.
         h
     }
 
@@ -514,6 +525,12 @@ impl Problem for Collocation<'_> {
             for j in 0..d {
                 f += s.weight_u[j] * (nodes[1][j] - nodes[0][j]).powi(2);
                 f += s.weight_u[j] * (nodes[n - 1][j] - nodes[n - 2][j]).powi(2);
+            }
+        }
+        if self.tilt_cost_active() {
+            let w = self.setup.tilt_weight;
+            for k in 1..n - 1 {
+                f += w * self.tilt(&nodes[k], false).0.norm_squared();
             }
         }
         f
@@ -550,6 +567,16 @@ impl Problem for Collocation<'_> {
         if s.rest_smoothing && n >= 2 {
             diff(&[(0, -1.0), (1, 1.0)]);
             diff(&[(n - 2, -1.0), (n - 1, 1.0)]);
+        }
+        if self.tilt_cost_active() {
+            let w = self.setup.tilt_weight;
+            for k in 1..n - 1 {
+                let (phi, j) = self.tilt(&nodes[k], true);
+                let gk = j.expect("asked for").transpose() * phi * (2.0 * w);
+                for c in 0..d {
+                    g[col(k, c)] += gk[c];
+                }
+            }
         }
     }
 
@@ -614,7 +641,12 @@ impl Problem for Collocation<'_> {
                     hm[(i, j)] = (g1[i] - g0[i]) / h;
                 }
             }
-            let hs = (&hm + hm.transpose()) * 0.5;
+            let mut hs = (&hm + hm.transpose()) * 0.5;
+            if self.tilt_cost_active() {
+                let (_, j) = self.tilt(&q, true);
+                let j = j.expect("asked for");
+                hs += (j.transpose() * &j) * (2.0 * self.setup.tilt_weight);
+            }
             let eig = SymmetricEigen::new(hs);
             let vals = eig.eigenvalues.map(|v| v.max(0.0));
             let psd = &eig.eigenvectors

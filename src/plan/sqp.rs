@@ -10,9 +10,14 @@
 //! it always feasible), accepts the step when the true merit improvement is
 //! at least `improve_ratio` of the model's, and grows or shrinks the trust
 //! region. When the merit stops improving with constraints still violated
-//! the penalty μ grows. Near feasibility, steps are taken with the
-//! equalities imposed exactly (no slacks), which converges quadratically on
-//! the constraints so the final violation reaches `constraint_tol`.
+//! the penalty μ grows. Once the largest violation is below 0.1, a step is
+//! first tried with the equalities imposed exactly (no slacks: a smaller QP,
+//! and quadratic convergence on the constraints, so the final violation
+//! reaches `constraint_tol`); the slack QP is the fallback when that QP is
+//! infeasible inside the trust region. A rejected step gets one
+//! second-order correction (against the Maratos effect) before the trust
+//! region shrinks. With the problem's Lagrangian curvature (see
+//! [`Problem::curvature`]) the iteration converges superlinearly.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
@@ -222,7 +227,8 @@ pub struct Settings {
     pub trust_radius: f64,
     /// Stop shrinking below this trust radius (1e-6).
     pub min_trust_radius: f64,
-    /// Initial penalty μ (10).
+    /// Initial penalty μ (100: above the closed chain's multipliers on NAO,
+    /// which saves a round of penalty increase).
     pub penalty: f64,
     /// Penalty growth factor while constraints are violated (10).
     pub penalty_increase: f64,
@@ -233,7 +239,9 @@ pub struct Settings {
     /// Converged when the model improvement is below this, absolute (1e-12):
     /// the cost is then within ~this of a local optimum and x within ~√ of it.
     pub min_model_improve: f64,
-    /// Converged when merit improvement / merit is below this (1e-10).
+    /// Converged (once feasible) when an accepted step improves the merit by
+    /// less than this fraction (1e-7: the cost is then settled far below
+    /// 1e-5 relative, as the improvements shrink quadratically).
     pub min_approx_improve_frac: f64,
     /// Converged when the step's largest component is below this (1e-9).
     pub min_step: f64,
@@ -249,12 +257,12 @@ impl Default for Settings {
             expand: 1.5,
             trust_radius: 0.2,
             min_trust_radius: 1e-6,
-            penalty: 10.0,
+            penalty: 100.0,
             penalty_increase: 10.0,
             max_penalty: 1e6,
             constraint_tol: 1e-8,
             min_model_improve: 1e-12,
-            min_approx_improve_frac: 1e-10,
+            min_approx_improve_frac: 1e-7,
             min_step: 1e-9,
             max_iterations: 200,
         }
@@ -620,7 +628,7 @@ pub fn solve(
             let cost = problem.cost(&x);
             let viol = con.l1_violation();
             let merit = cost + penalty * viol;
-            let near_feasible = con.max_violation() < 1e-4;
+            let near_feasible = con.max_violation() < 1e-1;
             let mut improved = false;
             loop {
                 if iterations >= settings.max_iterations {

@@ -1,0 +1,171 @@
+//! The collocation problem: constraint Jacobians against central
+//! differences, and the peer study's benchmark problem solved to its
+//! optimal cost.
+
+use nalgebra::Vector3;
+use padgrip::plan::collocation::{Collocation, Grasp, Mode, Setup};
+use padgrip::plan::sqp::{self, Constraints, Problem, Status};
+use padgrip::robot::Robot;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn robot(path: &str) -> Robot {
+    Robot::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(path)).unwrap()
+}
+
+const Q_INIT: [f64; 10] = [
+    1.087419, 0.187506, -1.490980, -1.172975, -0.203603, 1.087681, -0.185713, 1.491916, 1.173664,
+    0.201593,
+];
+const Q_GOAL: [f64; 10] = [
+    1.108213, -0.195569, -1.637736, -1.245161, 0.206569, 0.879530, -0.631967, 0.948424, 0.898343,
+    0.855849,
+];
+
+fn setup(r: &Robot, nodes: usize, mode: Mode, collision: Option<f64>) -> Setup {
+    Setup {
+        nodes,
+        q_init: Q_INIT.to_vec(),
+        q_goal: Q_GOAL.to_vec(),
+        weight_q: vec![1.0; 10],
+        weight_u: vec![100.0; 10],
+        rest_smoothing: false,
+        mode,
+        grasp: Grasp::at(r, &Q_INIT),
+        max_tilt: 0.3,
+        tilt_weight: 1.0,
+        collision_margin: collision,
+        collision_activation: 1.0,
+    }
+}
+
+#[test]
+fn constraint_jacobians_equal_central_differences() {
+    // Every row of every mode (and the collision rows) at random
+    // configurations near the grasp: analytic gradient vs (c(q+h) − c(q−h))/2h,
+    // h = 1e-6. Orientation rows go through log(R R₀ᵀ) with the exact inverse
+    // left Jacobian, so they match to ~1e-8; collision rows through parry
+    // pairs carry GJK's ~1e-4 witness precision (see robot_collision).
+    let r = robot("robots/nao.yaml");
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    for mode in [Mode::Exact, Mode::Normal, Mode::Rigid] {
+        let mut p = Collocation::new(&r, setup(&r, 3, mode, Some(0.01)));
+        for _ in 0..10 {
+            let q: Vec<f64> = Q_INIT
+                .iter()
+                .map(|v| v + rng.random_range(-0.2..0.2))
+                .collect();
+            let mut c = Constraints::default();
+            p.node_rows(&q, 1, 0, true, &mut c);
+            let h = 1e-6;
+            let mut cp = Constraints::default();
+            let mut cm = Constraints::default();
+            for j in 0..10 {
+                let mut qp = q.clone();
+                qp[j] += h;
+                let mut qm = q.clone();
+                qm[j] -= h;
+                cp.clear();
+                cm.clear();
+                p.node_rows(&qp, 1, 0, false, &mut cp);
+                p.node_rows(&qm, 1, 0, false, &mut cm);
+                assert_eq!(cp.eq.len(), c.eq.len());
+                for i in 0..c.eq.len() {
+                    let fd = (cp.eq.value[i] - cm.eq.value[i]) / (2.0 * h);
+                    let an: f64 = c.eq.entries(i).filter(|e| e.0 == j).map(|e| e.1).sum();
+                    assert!(
+                        (fd - an).abs() < 1e-7,
+                        "{mode:?} eq row {i} ({:?}) joint {j}: {an} vs {fd}",
+                        c.eq.tag[i]
+                    );
+                }
+                for (k, cone) in c.cones.iter().enumerate() {
+                    for i in 0..cone.rows.len() {
+                        let fd =
+                            (cp.cones[k].rows.value[i] - cm.cones[k].rows.value[i]) / (2.0 * h);
+                        let an: f64 = cone.rows.entries(i).filter(|e| e.0 == j).map(|e| e.1).sum();
+                        assert!(
+                            (fd - an).abs() < 1e-7,
+                            "cone row {i} joint {j}: {an} vs {fd}"
+                        );
+                    }
+                }
+                if cp.ineq.len() == c.ineq.len() && cm.ineq.len() == c.ineq.len() {
+                    for i in 0..c.ineq.len() {
+                        let fd = (cp.ineq.value[i] - cm.ineq.value[i]) / (2.0 * h);
+                        let an: f64 = c.ineq.entries(i).filter(|e| e.0 == j).map(|e| e.1).sum();
+                        assert!(
+                            (fd - an).abs() < 2e-3,
+                            "collision row {i} joint {j}: {an} vs {fd}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn cost_gradient_and_hessian_are_consistent() {
+    // The cost is quadratic: f(x + p) = f(x) + ∇f·p + ½pᵀHp exactly.
+    let r = robot("robots/nao.yaml");
+    let mut s = setup(&r, 6, Mode::Normal, None);
+    s.rest_smoothing = true;
+    let mut p = Collocation::new(&r, s);
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let x: Vec<f64> = p
+        .interpolation()
+        .iter()
+        .map(|v| v + rng.random_range(-0.1..0.1))
+        .collect();
+    let step: Vec<f64> = x.iter().map(|_| rng.random_range(-0.05..0.05)).collect();
+    let mut g = vec![0.0; x.len()];
+    p.gradient(&x, &mut g);
+    let h = p.hessian();
+    let mut quad = 0.0;
+    for &(a, b, v) in &h {
+        quad += if a == b {
+            0.5 * v * step[a] * step[a]
+        } else {
+            v * step[a] * step[b]
+        };
+    }
+    let xs: Vec<f64> = x.iter().zip(&step).map(|(a, b)| a + b).collect();
+    let predicted = p.cost(&x) + g.iter().zip(&step).map(|(a, b)| a * b).sum::<f64>() + quad;
+    assert!((p.cost(&xs) - predicted).abs() < 1e-10);
+}
+
+fn peer_problem(r: &Robot, nodes: usize) -> Setup {
+    // The peer's rows: T_L − T_R = (0, 0.10, 0) and the normals' components
+    // orthogonal to n_L = (0,−1,0), n_R = (0,1,0) held at zero.
+    let mut s = setup(r, nodes, Mode::Normal, None);
+    s.grasp.relative_translation = Vector3::new(0.0, 0.10, 0.0);
+    s.grasp.normal_left = Vector3::new(0.0, -1.0, 0.0);
+    s.grasp.normal_right = Vector3::new(0.0, 1.0, 0.0);
+    s
+}
+
+#[test]
+fn peer_benchmark_reaches_the_peer_optimum() {
+    // CasADi + IPOPT (exact Hessian) optimum: 4.042324 at N = 10 and
+    // 4.074239 at N = 20, node violation ≤ 2e-10. Required: same cost to
+    // 1e-5 relative, violation ≤ 1e-8.
+    let r = robot("tasks/bench/peer_nao.yaml");
+    for (nodes, peer) in [(10, 4.042324), (20, 4.074239)] {
+        let mut p = Collocation::new(&r, peer_problem(&r, nodes));
+        let x0 = p.interpolation();
+        let out = sqp::solve(&mut p, &x0, &sqp::Settings::default(), |_| {});
+        assert_eq!(out.status, Status::Converged, "N = {nodes}");
+        assert!(
+            out.max_violation <= 1e-8,
+            "N = {nodes}: violation {}",
+            out.max_violation
+        );
+        let rel = (out.cost - peer).abs() / peer;
+        assert!(
+            rel < 1e-5,
+            "N = {nodes}: cost {} vs peer {peer} (rel {rel:.1e})",
+            out.cost
+        );
+    }
+}
