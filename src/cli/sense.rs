@@ -1,10 +1,210 @@
-//! `padgrip sense` (placeholder being replaced by its issue's work).
+//! `padgrip sense`: stream both pads' force and CoP from the serial
+//! receiver (`--port`) or a recorded byte file (`--replay`).
+
+use std::io::{IsTerminal, Read, Write};
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
 
 use super::CliError;
+use crate::sensing::mcap_log::PadLog;
+use crate::sensing::pipeline::{Output, Pipeline, PipelineSettings};
+use crate::sensing::{Calibration, Side};
 
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+#[command(group(clap::ArgGroup::new("source").required(true).args(["port", "replay"])))]
+pub struct Args {
+    /// Serial port of the receiver (e.g. /dev/ttyACM0).
+    #[arg(long)]
+    pub port: Option<String>,
+    /// Baud rate.
+    #[arg(long, default_value_t = 115_200)]
+    pub baud: u32,
+    /// Replay a recorded byte file instead of a port.
+    #[arg(long)]
+    pub replay: Option<PathBuf>,
+    /// Calibration JSON (from `padgrip calibrate`); without it only counts are shown.
+    #[arg(long)]
+    pub calibration: Option<PathBuf>,
+    /// Log readings to an MCAP file (JSON messages, Foxglove-viewable).
+    #[arg(long)]
+    pub log: Option<PathBuf>,
+    /// JSON lines on stdout instead of the human display.
+    #[arg(long)]
+    pub json: bool,
+    /// Median window on the counts, samples.
+    #[arg(long, default_value_t = 3)]
+    pub median: usize,
+    /// Keep every n-th sample.
+    #[arg(long, default_value_t = 1)]
+    pub decimate: usize,
+    /// Frame rate used to time-stamp replayed frames, Hz.
+    #[arg(long, default_value_t = 85.0)]
+    pub rate_hz: f64,
+    /// Stop after this many decoded frames.
+    #[arg(long)]
+    pub max_frames: Option<u64>,
+}
 
-pub fn run(_args: Args) -> Result<(), CliError> {
-    Err(CliError::input("not built yet"))
+fn pad_json(out: &Output, side: Side) -> serde_json::Value {
+    let k = side.index();
+    let (force, cop) = match out.readings {
+        Some(r) => (
+            serde_json::json!(r[k].force),
+            r[k].cop
+                .map_or(serde_json::Value::Null, |p| serde_json::json!([p.x, p.y])),
+        ),
+        None => (serde_json::Value::Null, serde_json::Value::Null),
+    };
+    serde_json::json!({ "force": force, "cop": cop, "counts": out.counts[k] })
+}
+
+fn pad_line(out: &Output, side: Side) -> String {
+    let k = side.index();
+    let c = out.counts[k];
+    let head = format!("{:<5} seq {:>5}", side.name(), out.seq);
+    match out.readings {
+        Some(r) => {
+            let cop = match r[k].cop {
+                Some(p) => format!("CoP ({:+6.2}, {:+6.2}) mm", p.x * 1e3, p.y * 1e3),
+                None => "CoP   -- no contact --".to_string(),
+            };
+            format!("{head}  F {:7.3} N  {cop}", r[k].force)
+        }
+        None => format!(
+            "{head}  counts {:>9.0} {:>9.0} {:>9.0}  (no calibration)",
+            c[0], c[1], c[2]
+        ),
+    }
+}
+
+pub fn run(a: Args) -> Result<(), CliError> {
+    if a.median == 0 || a.decimate == 0 {
+        return Err(CliError::input("--median and --decimate must be >= 1"));
+    }
+    if !(a.rate_hz.is_finite() && a.rate_hz > 0.0) {
+        return Err(CliError::input("--rate-hz must be > 0"));
+    }
+    let calibration = match &a.calibration {
+        Some(p) => Some(Calibration::load(p).map_err(CliError::input)?),
+        None => None,
+    };
+    let mut source: Box<dyn Read> = if let Some(p) = &a.replay {
+        Box::new(
+            std::fs::File::open(p)
+                .map_err(|e| CliError::input(format!("opening {}: {e}", p.display())))?,
+        )
+    } else {
+        let port = a.port.as_deref().unwrap_or_default();
+        let sp = serialport::new(port, a.baud)
+            .timeout(Duration::from_millis(200))
+            .open()
+            .map_err(|e| CliError::input(format!("opening serial port {port}: {e}")))?;
+        Box::new(sp)
+    };
+    let live = a.replay.is_none();
+    let mut log = match &a.log {
+        Some(p) => Some(PadLog::create(p).map_err(CliError::input)?),
+        None => None,
+    };
+    let settings = PipelineSettings {
+        median_window: a.median,
+        decimate: a.decimate,
+    };
+    let mut pipeline = Pipeline::new(calibration, &settings);
+    let stdout = std::io::stdout();
+    let tty = stdout.is_terminal() && !a.json;
+    let mut w = std::io::BufWriter::new(stdout.lock());
+    let start = Instant::now();
+    let mut shown = false;
+    let mut err: Option<CliError> = None;
+    let mut buf = [0u8; 4096];
+    let max = a.max_frames.unwrap_or(u64::MAX);
+    loop {
+        let n = match source.read(&mut buf) {
+            Ok(0) => break,
+            Ok(n) => n,
+            Err(e)
+                if e.kind() == std::io::ErrorKind::TimedOut
+                    || e.kind() == std::io::ErrorKind::Interrupted =>
+            {
+                continue;
+            }
+            Err(e) => {
+                err = Some(CliError::job(format!("reading input: {e}")));
+                break;
+            }
+        };
+        let mut stop = false;
+        pipeline.feed(&buf[..n], |out| {
+            if stop || err.is_some() {
+                return;
+            }
+            if out.frame_index + 1 >= max {
+                stop = true;
+            }
+            let t_ns = if live {
+                start.elapsed().as_nanos() as u64
+            } else {
+                (out.frame_index as f64 / a.rate_hz * 1e9).round() as u64
+            };
+            if let (Some(l), Some(r)) = (log.as_mut(), out.readings) {
+                for side in Side::BOTH {
+                    if let Err(e) = l.write(
+                        t_ns,
+                        side,
+                        out.seq,
+                        &r[side.index()],
+                        &out.counts[side.index()],
+                    ) {
+                        err = Some(CliError::job(e));
+                    }
+                }
+            }
+            let res = if a.json {
+                let v = serde_json::json!({
+                    "seq": out.seq,
+                    "t": t_ns as f64 * 1e-9,
+                    "left": pad_json(out, Side::Left),
+                    "right": pad_json(out, Side::Right),
+                });
+                writeln!(w, "{v}")
+            } else if tty {
+                let up = if shown { "\x1b[2F" } else { "" };
+                shown = true;
+                write!(
+                    w,
+                    "{up}\x1b[2K{}\n\x1b[2K{}\n",
+                    pad_line(out, Side::Left),
+                    pad_line(out, Side::Right)
+                )
+                .and_then(|_| w.flush())
+            } else {
+                writeln!(
+                    w,
+                    "{}\n{}",
+                    pad_line(out, Side::Left),
+                    pad_line(out, Side::Right)
+                )
+            };
+            if let Err(e) = res {
+                err = Some(CliError::job(format!("writing output: {e}")));
+            }
+        });
+        if stop || err.is_some() {
+            break;
+        }
+    }
+    let _ = w.flush();
+    if let Some(e) = err {
+        return Err(e);
+    }
+    if let Some(l) = log {
+        l.finish().map_err(CliError::job)?;
+    }
+    let s = pipeline.stats();
+    eprintln!(
+        "frames {}  crc failures {}  sequence gaps {} ({} frames missing)  skipped bytes {}",
+        s.frames, s.crc_failures, s.gaps, s.missing_frames, s.skipped_bytes
+    );
+    Ok(())
 }

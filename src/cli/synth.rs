@@ -1,10 +1,166 @@
-//! `padgrip synth` (placeholder being replaced by its issue's work).
+//! `padgrip synth`: synthetic data built on the shared load-cell model.
+//!
+//! `padgrip synth calibration -o FILE [--seed N]` writes a calibration
+//! recording CSV (docs/calibration.md); `padgrip synth wire -o FILE` writes
+//! a byte stream of wire frames (docs/wire-format.md) for `sense --replay`.
+
+use std::path::PathBuf;
+
+use nalgebra::Vector2;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
 
 use super::CliError;
+use crate::io::write_atomic;
+use crate::pad::PadGeometry;
+use crate::sensing::model::{GRAVITY, PadLoad, PadSensorModel, SensorParams};
+use crate::sensing::session::{SessionSpec, generate};
+use crate::sensing::wire::{Frame, encode};
+use crate::sensing::{Side, recording};
 
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+pub struct Args {
+    #[command(subcommand)]
+    pub what: What,
+}
 
-pub fn run(_args: Args) -> Result<(), CliError> {
-    Err(CliError::input("not built yet"))
+#[derive(Debug, clap::Subcommand)]
+pub enum What {
+    /// A calibration session: 19 holes x {0.2, 0.5, 1.0} kg on both pads.
+    Calibration(CalibrationArgs),
+    /// A wire byte stream of both pads under a slowly moving load.
+    Wire(WireArgs),
+}
+
+#[derive(Debug, clap::Args)]
+pub struct CalibrationArgs {
+    /// Output CSV.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// RNG seed (ChaCha8).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Samples per (weight, hole) placement.
+    #[arg(long, default_value_t = 40)]
+    pub samples: usize,
+    /// A perfect sensor (no gain/offset spread, linear, noiseless, no
+    /// mounting error, no bias); counts are not rounded.
+    #[arg(long)]
+    pub perfect: bool,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct WireArgs {
+    /// Output byte file.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Number of frames (at 85 Hz).
+    #[arg(long, default_value_t = 850)]
+    pub frames: usize,
+}
+
+pub fn run(args: Args) -> Result<(), CliError> {
+    match args.what {
+        What::Calibration(a) => calibration(a),
+        What::Wire(a) => wire(a),
+    }
+}
+
+fn calibration(a: CalibrationArgs) -> Result<(), CliError> {
+    if a.samples == 0 {
+        return Err(CliError::input("--samples must be >= 1"));
+    }
+    let geometry = PadGeometry::default();
+    let spec = SessionSpec {
+        samples_per_placement: a.samples,
+        params: if a.perfect {
+            SensorParams::perfect()
+        } else {
+            SensorParams::default()
+        },
+        ..SessionSpec::default()
+    };
+    let samples = if a.perfect {
+        perfect_samples(&geometry, &spec)?
+    } else {
+        generate(&geometry, &spec, a.seed)
+            .map_err(CliError::input)?
+            .samples
+    };
+    write_atomic(&a.output, recording::to_csv(&samples).as_bytes())
+        .map_err(|e| CliError::job(format!("writing {}: {e}", a.output.display())))?;
+    eprintln!("wrote {} samples to {}", samples.len(), a.output.display());
+    Ok(())
+}
+
+/// The perfect sensor's counts unrounded (rounding would add quantisation).
+fn perfect_samples(
+    g: &PadGeometry,
+    spec: &SessionSpec,
+) -> Result<Vec<recording::Sample>, CliError> {
+    let mut rng = ChaCha8Rng::seed_from_u64(0);
+    let model = PadSensorModel::sample(g, &spec.params, &mut rng).map_err(CliError::input)?;
+    let mut out = Vec::new();
+    for side in Side::BOTH {
+        let mut push = |w: f64, h: Vector2<f64>| {
+            let load = PadLoad {
+                normal_force: w * GRAVITY,
+                cop: h,
+            };
+            let counts = model.ideal_counts(&model.cell_forces(&load));
+            out.push(recording::Sample {
+                line: 0,
+                pad: side,
+                weight_kg: w,
+                hole: [h.x, h.y],
+                counts,
+            });
+        };
+        for _ in 0..spec.unloaded_samples.min(10) {
+            push(0.0, Vector2::zeros());
+        }
+        for &w in &spec.weights_kg {
+            for h in g.hole_positions() {
+                push(w, h);
+            }
+        }
+    }
+    Ok(out)
+}
+
+fn wire(a: WireArgs) -> Result<(), CliError> {
+    let g = PadGeometry::default();
+    let mut rng = ChaCha8Rng::seed_from_u64(a.seed);
+    let params = SensorParams::default();
+    let sensors = [
+        PadSensorModel::sample(&g, &params, &mut rng).map_err(CliError::input)?,
+        PadSensorModel::sample(&g, &params, &mut rng).map_err(CliError::input)?,
+    ];
+    let mut bytes = Vec::with_capacity(a.frames * crate::sensing::wire::FRAME_LEN);
+    for k in 0..a.frames {
+        let t = k as f64 / 85.0;
+        // Squeeze ramps to 3 N over 2 s; the CoP circles 5 mm off-centre.
+        let f = 3.0 * (t / 2.0).min(1.0);
+        let cop = Vector2::new(0.005 * (0.5 * t).cos(), 0.005 * (0.5 * t).sin());
+        let counts = sensors.each_ref().map(|s| {
+            s.raw_counts(
+                &PadLoad {
+                    normal_force: f,
+                    cop,
+                },
+                &mut rng,
+            )
+        });
+        bytes.extend_from_slice(&encode(&Frame {
+            seq: k as u16,
+            fresh: 0x3F,
+            counts,
+        }));
+    }
+    write_atomic(&a.output, &bytes)
+        .map_err(|e| CliError::job(format!("writing {}: {e}", a.output.display())))?;
+    eprintln!("wrote {} frames to {}", a.frames, a.output.display());
+    Ok(())
 }

@@ -1,1 +1,66 @@
-//! Pad sensing and calibration (issue: sensing).
+//! Pad sensing and calibration: raw HX711 counts → normal force and centre
+//! of pressure (paper §2.4, §3), the calibration fit and its accuracy
+//! report, filters, the serial wire format, and the synthetic load-cell
+//! model the simulator shares.
+//!
+//! For the executor: [`wire::Decoder`] → [`filter::PadMedian`] →
+//! [`PadCalibration::reading`] → [`PadReading`] → [`filter::Decimator`];
+//! [`mcap_log::PadLog`] writes readings to a Foxglove-viewable MCAP.
+//! For the simulator: [`model::PadSensorModel`].
+
+pub mod calibrate;
+pub mod correction;
+pub mod filter;
+pub mod loadcell;
+pub mod mcap_log;
+pub mod model;
+pub mod pipeline;
+pub mod plot;
+pub mod reading;
+pub mod recording;
+pub mod session;
+pub mod wire;
+
+pub use calibrate::{CalibrateError, CalibrationFit, FitSettings, PadReport};
+pub use correction::CopCorrection;
+pub use filter::{Decimator, MedianFilter, PadMedian};
+pub use loadcell::CellFit;
+pub use model::{PadLoad, PadSensorModel, SensorParams};
+pub use reading::{Calibration, CalibrationFileError, PadCalibration, PadReading};
+pub use wire::{Decoder, DecoderStats, Frame};
+
+/// Which pad.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Side {
+    Left,
+    Right,
+}
+
+impl Side {
+    /// Both pads, in wire order.
+    pub const BOTH: [Side; 2] = [Side::Left, Side::Right];
+
+    /// Name used in files ("left", "right").
+    pub fn name(self) -> &'static str {
+        match self {
+            Side::Left => "left",
+            Side::Right => "right",
+        }
+    }
+
+    /// Index in the wire frame (0 left, 1 right).
+    pub fn index(self) -> usize {
+        match self {
+            Side::Left => 0,
+            Side::Right => 1,
+        }
+    }
+
+    pub fn from_name(s: &str) -> Option<Self> {
+        match s {
+            "left" => Some(Side::Left),
+            "right" => Some(Side::Right),
+            _ => None,
+        }
+    }
+}

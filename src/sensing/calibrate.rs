@@ -1,0 +1,450 @@
+//! Fitting a calibration from a recording: per-cell offsets from the
+//! unloaded rows, per-cell scales by least squares on the force balance
+//! (Σ_i c_i (S_i − S₀_i) = G for every loaded sample), the CoP correction by
+//! linear least squares, and the accuracy report (paper Table 1 plus the
+//! leave-one-hole-out CoP error).
+//!
+//! Why only the force balance for the scales: with three cells, force and
+//! the two moment equations give each cell's force from the weight and the
+//! hole position *for a rigid plate*. The plate's load-path bias (the very
+//! CoP error §3.3 corrects) breaks that, so fitting the moment equations
+//! would bend the scales to absorb the bias and spoil the force. The force
+//! balance is exact whatever the plate does, and the scales are identifiable
+//! because the holes load the cells in different ratios.
+
+use std::collections::BTreeMap;
+
+use nalgebra::{DMatrix, DVector, Vector2};
+use serde::Serialize;
+
+use super::Side;
+use super::correction::{CopCorrection, CorrectionError};
+use super::loadcell::CellFit;
+use super::model::{GRAVITY, three_cells};
+use super::reading::{
+    CALIBRATION_FORMAT, Calibration, DEFAULT_CONTACT_THRESHOLD, PadCalibration, force_and_cop,
+};
+use super::recording::Sample;
+use crate::pad::PadGeometry;
+
+/// Settings of the calibration fit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FitSettings {
+    /// Polynomial terms per cell of the CoP correction (default 3, the
+    /// paper's d⁰, d¹, d²).
+    pub terms: usize,
+    /// Contact threshold written into the calibration, N (default 0.2).
+    pub contact_threshold: f64,
+}
+
+impl Default for FitSettings {
+    fn default() -> Self {
+        Self {
+            terms: 3,
+            contact_threshold: DEFAULT_CONTACT_THRESHOLD,
+        }
+    }
+}
+
+/// Why a recording cannot be calibrated. Names the pad and line/column.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CalibrateError {
+    #[error("pad geometry: {0}")]
+    Geometry(String),
+    #[error("settings: terms must be in 1..=6, got {0}")]
+    Terms(usize),
+    #[error("settings: contact_threshold must be > 0 N, got {0}")]
+    Threshold(f64),
+    #[error("pad {pad}: no rows in the recording")]
+    NoRows { pad: &'static str },
+    #[error("pad {pad}: no unloaded rows (weight_kg = 0) to take the offsets from")]
+    NoUnloaded { pad: &'static str },
+    #[error("pad {pad}: no loaded rows (every weight_kg is 0)")]
+    NoLoad { pad: &'static str },
+    #[error(
+        "pad {pad}: {samples} loaded samples are fewer than the {params} parameters per axis \
+         of the fit (3 cells x {terms} terms)"
+    )]
+    TooFewSamples {
+        pad: &'static str,
+        samples: usize,
+        params: usize,
+        terms: usize,
+    },
+    #[error(
+        "recording line {line}, column {column}: hole at {r_mm:.2} mm from the centre is outside the pad (radius {radius_mm:.2} mm)"
+    )]
+    HoleOutside {
+        line: usize,
+        column: &'static str,
+        r_mm: f64,
+        radius_mm: f64,
+    },
+    #[error(
+        "pad {pad}, column {column}: the loaded counts do not change with the load (the cell cannot be scaled)"
+    )]
+    Degenerate {
+        pad: &'static str,
+        column: &'static str,
+    },
+    #[error(
+        "recording line {line}: measured force {force:.4} N is below the contact threshold, no CoP"
+    )]
+    NoContact { line: usize, force: f64 },
+    #[error("pad {pad}: {source}")]
+    Correction {
+        pad: &'static str,
+        source: CorrectionError,
+    },
+}
+
+/// Accuracy of one pad, mm and N; "± std" is the population standard
+/// deviation of the absolute errors.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PadReport {
+    pub loaded_samples: usize,
+    pub unloaded_samples: usize,
+    pub holes: usize,
+    pub cop_measured_mae_mm: f64,
+    pub cop_measured_std_mm: f64,
+    pub cop_corrected_mae_mm: f64,
+    pub cop_corrected_std_mm: f64,
+    /// Leave-one-hole-out: correction fitted without the hole, applied to
+    /// it. `None` with fewer than two holes or too few remaining samples.
+    pub cop_loho_mae_mm: Option<f64>,
+    pub cop_loho_std_mm: Option<f64>,
+    pub force_mae_n: f64,
+    pub force_std_n: f64,
+    /// Per cell, N rms (see `CellFit::linearity_residual_n`).
+    pub linearity_residual_n: [f64; 3],
+}
+
+/// One evaluated loaded sample (for plots).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Evaluated {
+    pub weight_kg: f64,
+    pub truth: Vector2<f64>,
+    pub measured: Vector2<f64>,
+    pub corrected: Vector2<f64>,
+    pub force: f64,
+}
+
+/// One pad's fit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PadFit {
+    pub calibration: PadCalibration,
+    pub report: PadReport,
+    pub samples: Vec<Evaluated>,
+}
+
+/// Both pads.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CalibrationFit {
+    pub left: PadFit,
+    pub right: PadFit,
+}
+
+impl CalibrationFit {
+    pub fn pad(&self, side: Side) -> &PadFit {
+        match side {
+            Side::Left => &self.left,
+            Side::Right => &self.right,
+        }
+    }
+
+    /// The calibration file content.
+    pub fn to_calibration(&self, recording_sha256: &str) -> Calibration {
+        let report = serde_json::json!({
+            "left": self.left.report,
+            "right": self.right.report,
+        });
+        Calibration {
+            format: CALIBRATION_FORMAT.to_string(),
+            recording_sha256: recording_sha256.to_string(),
+            left: self.left.calibration.clone(),
+            right: self.right.calibration.clone(),
+            report,
+        }
+    }
+}
+
+const COUNT_COLUMNS: [&str; 3] = ["count_0", "count_1", "count_2"];
+
+fn mean_std(v: &[f64]) -> (f64, f64) {
+    if v.is_empty() {
+        return (0.0, 0.0);
+    }
+    let n = v.len() as f64;
+    let m = v.iter().sum::<f64>() / n;
+    let var = v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / n;
+    (m, var.sqrt())
+}
+
+fn hole_key(h: &[f64; 2]) -> (i64, i64) {
+    // Holes are identified to the micrometre.
+    ((h[0] * 1e6).round() as i64, (h[1] * 1e6).round() as i64)
+}
+
+/// Fit both pads.
+pub fn fit(
+    samples: &[Sample],
+    geometry: &PadGeometry,
+    settings: &FitSettings,
+) -> Result<CalibrationFit, CalibrateError> {
+    geometry.validate().map_err(CalibrateError::Geometry)?;
+    let cells = three_cells(geometry).map_err(|e| CalibrateError::Geometry(e.to_string()))?;
+    if !(1..=6).contains(&settings.terms) {
+        return Err(CalibrateError::Terms(settings.terms));
+    }
+    if !(settings.contact_threshold.is_finite() && settings.contact_threshold > 0.0) {
+        return Err(CalibrateError::Threshold(settings.contact_threshold));
+    }
+    for s in samples {
+        if s.weight_kg > 0.0 {
+            let r = (s.hole[0].powi(2) + s.hole[1].powi(2)).sqrt();
+            if r > geometry.radius {
+                let column = if s.hole[0].abs() >= s.hole[1].abs() {
+                    "hole_x_m"
+                } else {
+                    "hole_y_m"
+                };
+                return Err(CalibrateError::HoleOutside {
+                    line: s.line,
+                    column,
+                    r_mm: r * 1e3,
+                    radius_mm: geometry.radius * 1e3,
+                });
+            }
+        }
+    }
+    let left = fit_pad(Side::Left, samples, &cells, settings)?;
+    let right = fit_pad(Side::Right, samples, &cells, settings)?;
+    Ok(CalibrationFit { left, right })
+}
+
+/// Fit one pad from the samples of that pad (others are ignored).
+pub fn fit_pad(
+    side: Side,
+    all: &[Sample],
+    cells: &[Vector2<f64>; 3],
+    settings: &FitSettings,
+) -> Result<PadFit, CalibrateError> {
+    let pad = side.name();
+    let mine: Vec<&Sample> = all.iter().filter(|s| s.pad == side).collect();
+    if mine.is_empty() {
+        return Err(CalibrateError::NoRows { pad });
+    }
+    let unloaded: Vec<&Sample> = mine
+        .iter()
+        .copied()
+        .filter(|s| s.weight_kg == 0.0)
+        .collect();
+    let loaded: Vec<&Sample> = mine.iter().copied().filter(|s| s.weight_kg > 0.0).collect();
+    if unloaded.is_empty() {
+        return Err(CalibrateError::NoUnloaded { pad });
+    }
+    if loaded.is_empty() {
+        return Err(CalibrateError::NoLoad { pad });
+    }
+    let params = 3 * settings.terms;
+    if loaded.len() < params.max(3) {
+        return Err(CalibrateError::TooFewSamples {
+            pad,
+            samples: loaded.len(),
+            params: params.max(3),
+            terms: settings.terms,
+        });
+    }
+    // 1. Offsets: unloaded means.
+    let s0: [f64; 3] = std::array::from_fn(|i| {
+        unloaded.iter().map(|s| s.counts[i]).sum::<f64>() / unloaded.len() as f64
+    });
+    // 2. Scales: least squares on Σ c_i ΔS_i = G, columns normalised.
+    let n = loaded.len();
+    let mut a = DMatrix::<f64>::zeros(n, 3);
+    let mut g = DVector::<f64>::zeros(n);
+    for (k, s) in loaded.iter().enumerate() {
+        for i in 0..3 {
+            a[(k, i)] = s.counts[i] - s0[i];
+        }
+        g[k] = s.weight_kg * GRAVITY;
+    }
+    let norms: [f64; 3] = std::array::from_fn(|i| a.column(i).norm());
+    for i in 0..3 {
+        if !(norms[i] > 0.0 && norms[i].is_finite()) {
+            return Err(CalibrateError::Degenerate {
+                pad,
+                column: COUNT_COLUMNS[i],
+            });
+        }
+    }
+    let mut an = a.clone();
+    for (i, nrm) in norms.iter().enumerate() {
+        an.column_mut(i).unscale_mut(*nrm);
+    }
+    let svd = an.svd(true, true);
+    let sv = &svd.singular_values;
+    if sv.min() < 1e-9 * sv.max() {
+        // The weakest direction is dominated by the cell whose column lies
+        // most in it.
+        let (imin, _) =
+            sv.iter().enumerate().fold(
+                (0, f64::INFINITY),
+                |b, (k, v)| if *v < b.1 { (k, *v) } else { b },
+            );
+        let vt = svd.v_t.as_ref().expect("v_t computed");
+        let cell = (0..3)
+            .max_by(|&x, &y| vt[(imin, x)].abs().total_cmp(&vt[(imin, y)].abs()))
+            .unwrap_or(0);
+        return Err(CalibrateError::Degenerate {
+            pad,
+            column: COUNT_COLUMNS[cell],
+        });
+    }
+    let x = svd.solve(&g, 0.0).map_err(|e| CalibrateError::Correction {
+        pad,
+        source: CorrectionError::Solve(e.to_string()),
+    })?;
+    let c: [f64; 3] = std::array::from_fn(|i| x[i] / norms[i]);
+    let mut fits: [CellFit; 3] = std::array::from_fn(|i| CellFit::from_scale(s0[i], c[i]));
+    // Linearity residual: per hole, ΔS_i ∝ G through the origin.
+    let mut by_hole: BTreeMap<(i64, i64), Vec<usize>> = BTreeMap::new();
+    for (k, s) in loaded.iter().enumerate() {
+        by_hole.entry(hole_key(&s.hole)).or_default().push(k);
+    }
+    for (i, fit) in fits.iter_mut().enumerate() {
+        let mut ss = 0.0;
+        for ks in by_hole.values() {
+            let num: f64 = ks.iter().map(|&k| a[(k, i)] * g[k]).sum();
+            let den: f64 = ks.iter().map(|&k| g[k] * g[k]).sum();
+            let slope = num / den;
+            ss += ks
+                .iter()
+                .map(|&k| (c[i] * (a[(k, i)] - slope * g[k])).powi(2))
+                .sum::<f64>();
+        }
+        fit.linearity_residual_n = (ss / n as f64).sqrt();
+    }
+    let mut cal = PadCalibration {
+        cell_positions: *cells,
+        cells: fits,
+        cop_correction: CopCorrection::zero(3, settings.terms),
+        contact_threshold: settings.contact_threshold,
+    };
+    // 3. Raw readings of the loaded samples.
+    let mut measured = Vec::with_capacity(n);
+    let mut truth = Vec::with_capacity(n);
+    let mut force_err = Vec::with_capacity(n);
+    let mut forces = Vec::with_capacity(n);
+    for (k, s) in loaded.iter().enumerate() {
+        let r = force_and_cop(
+            &cal.cell_forces(&s.counts),
+            cells,
+            settings.contact_threshold,
+        );
+        let p = r.cop.ok_or(CalibrateError::NoContact {
+            line: s.line,
+            force: r.force,
+        })?;
+        measured.push(p);
+        truth.push(Vector2::new(s.hole[0], s.hole[1]));
+        force_err.push((r.force - g[k]).abs());
+        forces.push(r.force);
+    }
+    // 4. CoP correction, in-sample and leave-one-hole-out.
+    let corr = CopCorrection::fit(&measured, &truth, cells, settings.terms)
+        .map_err(|source| CalibrateError::Correction { pad, source })?;
+    let mut loho_err = Vec::with_capacity(n);
+    let mut loho_ok = by_hole.len() >= 2;
+    if loho_ok {
+        for ks in by_hole.values() {
+            let mut keep = vec![true; n];
+            for &k in ks {
+                keep[k] = false;
+            }
+            let m: Vec<_> = (0..n).filter(|&k| keep[k]).map(|k| measured[k]).collect();
+            let t: Vec<_> = (0..n).filter(|&k| keep[k]).map(|k| truth[k]).collect();
+            match CopCorrection::fit(&m, &t, cells, settings.terms) {
+                Ok(cc) => {
+                    for &k in ks {
+                        loho_err.push((cc.apply(&measured[k], cells) - truth[k]).norm() * 1e3);
+                    }
+                }
+                Err(CorrectionError::TooFewSamples { .. }) => {
+                    loho_ok = false;
+                    break;
+                }
+                Err(source) => return Err(CalibrateError::Correction { pad, source }),
+            }
+        }
+    }
+    let mut evaluated = Vec::with_capacity(n);
+    let mut raw_err = Vec::with_capacity(n);
+    let mut cor_err = Vec::with_capacity(n);
+    for k in 0..n {
+        let pc = corr.apply(&measured[k], cells);
+        raw_err.push((measured[k] - truth[k]).norm() * 1e3);
+        cor_err.push((pc - truth[k]).norm() * 1e3);
+        evaluated.push(Evaluated {
+            weight_kg: loaded[k].weight_kg,
+            truth: truth[k],
+            measured: measured[k],
+            corrected: pc,
+            force: forces[k],
+        });
+    }
+    cal.cop_correction = corr;
+    let (rm, rs) = mean_std(&raw_err);
+    let (cm, cs) = mean_std(&cor_err);
+    let (fm, fs) = mean_std(&force_err);
+    let (lm, ls) = mean_std(&loho_err);
+    let report = PadReport {
+        loaded_samples: n,
+        unloaded_samples: unloaded.len(),
+        holes: by_hole.len(),
+        cop_measured_mae_mm: rm,
+        cop_measured_std_mm: rs,
+        cop_corrected_mae_mm: cm,
+        cop_corrected_std_mm: cs,
+        cop_loho_mae_mm: loho_ok.then_some(lm),
+        cop_loho_std_mm: loho_ok.then_some(ls),
+        force_mae_n: fm,
+        force_std_n: fs,
+        linearity_residual_n: std::array::from_fn(|i| cal.cells[i].linearity_residual_n),
+    };
+    Ok(PadFit {
+        calibration: cal,
+        report,
+        samples: evaluated,
+    })
+}
+
+/// The paper's Table 1 plus the held-out column, as text.
+pub fn table(fit: &CalibrationFit) -> String {
+    let mut s = String::new();
+    s.push_str(
+        "pad    CoP measured (mm)  CoP corrected (mm)  CoP held-out (mm)  normal force (N)\n",
+    );
+    for side in Side::BOTH {
+        let r = &fit.pad(side).report;
+        let loho = match (r.cop_loho_mae_mm, r.cop_loho_std_mm) {
+            (Some(m), Some(sd)) => format!("{m:.2} ± {sd:.2}"),
+            _ => "n/a".to_string(),
+        };
+        s.push_str(&format!(
+            "{:<6} {:>17}  {:>18}  {:>17}  {:>16}\n",
+            side.name(),
+            format!(
+                "{:.2} ± {:.2}",
+                r.cop_measured_mae_mm, r.cop_measured_std_mm
+            ),
+            format!(
+                "{:.2} ± {:.2}",
+                r.cop_corrected_mae_mm, r.cop_corrected_std_mm
+            ),
+            loho,
+            format!("{:.3} ± {:.3}", r.force_mae_n, r.force_std_n),
+        ));
+    }
+    s
+}
