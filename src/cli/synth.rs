@@ -56,7 +56,8 @@ pub struct WireArgs {
     pub output: PathBuf,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Number of frames (at 85 Hz).
+    /// Number of frames (at 85 Hz). The sensors are those of
+    /// `synth calibration` with the same seed.
     #[arg(long, default_value_t = 850)]
     pub frames: usize,
 }
@@ -132,12 +133,10 @@ fn perfect_samples(
 
 fn wire(a: WireArgs) -> Result<(), CliError> {
     let g = PadGeometry::default();
+    let sensors = crate::sensing::session::sensors(&g, &SensorParams::default(), a.seed)
+        .map_err(CliError::input)?;
+    // Sample noise from its own stream (0), sensors as in the session.
     let mut rng = ChaCha8Rng::seed_from_u64(a.seed);
-    let params = SensorParams::default();
-    let sensors = [
-        PadSensorModel::sample(&g, &params, &mut rng).map_err(CliError::input)?,
-        PadSensorModel::sample(&g, &params, &mut rng).map_err(CliError::input)?,
-    ];
     let mut bytes = Vec::with_capacity(a.frames * crate::sensing::wire::FRAME_LEN);
     for k in 0..a.frames {
         let t = k as f64 / 85.0;

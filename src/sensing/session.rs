@@ -41,6 +41,22 @@ pub struct Session {
     pub sensors: [PadSensorModel; 2],
 }
 
+/// The two pads' sensors for a seed: pad k's errors are the first draws of
+/// ChaCha8 stream k + 1 (left 1, right 2). `padgrip synth wire` uses the
+/// same sensors, so a calibration from the session fits its byte stream.
+pub fn sensors(
+    geometry: &PadGeometry,
+    params: &SensorParams,
+    seed: u64,
+) -> Result<[PadSensorModel; 2], ModelError> {
+    let make = |k: u64| {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(k + 1);
+        PadSensorModel::sample(geometry, params, &mut rng).map(|m| (m, rng))
+    };
+    Ok([make(0)?.0, make(1)?.0])
+}
+
 /// Generate a session. Deterministic for a seed (ChaCha8). The first draws
 /// of each pad's stream build its sensor; the rest are sample noise.
 pub fn generate(

@@ -204,10 +204,29 @@ impl Decoder {
         b.len()
     }
 
+    /// Drop the held-back candidate's first byte and keep the rest from
+    /// the next candidate on.
+    fn resync(&mut self) {
+        let k = 1 + Self::candidate(&self.buf[1..self.len]);
+        self.stats.skipped_bytes += k as u64;
+        self.buf.copy_within(k..self.len, 0);
+        self.len -= k;
+    }
+
     /// Feed a chunk; `on_frame` is called for every complete valid frame.
     pub fn feed(&mut self, mut chunk: &[u8], mut on_frame: impl FnMut(Frame)) {
         // 1. Complete a held-back partial candidate.
         while self.len > 0 && !chunk.is_empty() {
+            if self.len == 1 {
+                // A lone SYNC0: its next byte decides whether it starts a frame.
+                self.buf[1] = chunk[0];
+                chunk = &chunk[1..];
+                self.len = 2;
+                if self.buf[1] != SYNC1 {
+                    self.resync();
+                }
+                continue;
+            }
             let take = (FRAME_LEN - self.len).min(chunk.len());
             self.buf[self.len..self.len + take].copy_from_slice(&chunk[..take]);
             self.len += take;
@@ -224,11 +243,7 @@ impl Decoder {
                     if matches!(bad, Parse::BadCrc) {
                         self.stats.crc_failures += 1;
                     }
-                    // Drop the first byte, keep from the next candidate on.
-                    let k = 1 + Self::candidate(&self.buf[1..]);
-                    self.stats.skipped_bytes += k as u64;
-                    self.buf.copy_within(k..FRAME_LEN, 0);
-                    self.len = FRAME_LEN - k;
+                    self.resync();
                 }
             }
         }

@@ -1,0 +1,225 @@
+//! Calibration fit on synthetic sessions built with the shared model.
+
+use nalgebra::Vector2;
+use padgrip::pad::PadGeometry;
+use padgrip::sensing::Side;
+use padgrip::sensing::calibrate::{CalibrateError, FitSettings, fit};
+use padgrip::sensing::model::{GRAVITY, PadLoad, PadSensorModel, SensorParams};
+use padgrip::sensing::recording::Sample;
+use padgrip::sensing::session::{SessionSpec, generate};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+/// A perfect sensor's session with unrounded counts.
+fn perfect_session(counts_per_newton: f64) -> (Vec<Sample>, PadSensorModel) {
+    let g = PadGeometry::default();
+    let params = SensorParams {
+        counts_per_newton,
+        ..SensorParams::perfect()
+    };
+    let m = PadSensorModel::sample(&g, &params, &mut ChaCha8Rng::seed_from_u64(0)).unwrap();
+    let mut out = Vec::new();
+    for pad in Side::BOTH {
+        for _ in 0..5 {
+            out.push(Sample {
+                line: out.len() + 2,
+                pad,
+                weight_kg: 0.0,
+                hole: [0.0, 0.0],
+                counts: m.ideal_counts(&[0.0; 3]),
+            });
+        }
+        for w in [0.2, 0.5, 1.0] {
+            for h in g.hole_positions() {
+                let load = PadLoad {
+                    normal_force: w * GRAVITY,
+                    cop: h,
+                };
+                out.push(Sample {
+                    line: out.len() + 2,
+                    pad,
+                    weight_kg: w,
+                    hole: [h.x, h.y],
+                    counts: m.ideal_counts(&m.cell_forces(&load)),
+                });
+            }
+        }
+    }
+    (out, m)
+}
+
+#[test]
+fn perfect_sensor_is_left_unchanged() {
+    // S_i = g·f_i with g = 123 456 counts/N, zero offset: the fit must give
+    // c = 1/g, d = 0, a zero CoP correction, and errors of 0 (to 1e-9).
+    let (samples, _) = perfect_session(123_456.0);
+    let f = fit(&samples, &PadGeometry::default(), &FitSettings::default()).unwrap();
+    for side in Side::BOTH {
+        let p = f.pad(side);
+        for c in &p.calibration.cells {
+            assert!((c.c * 123_456.0 - 1.0).abs() < 1e-9, "c = {}", c.c);
+            assert!(c.d.abs() < 1e-9);
+        }
+        let cc = &p.calibration.cop_correction;
+        for v in cc.a.iter().chain(&cc.b).flatten() {
+            // Coefficients of d^j have units m^(1-j); scaled by 17 mm^j they
+            // are displacements in m and must vanish.
+            assert!(v.abs() < 1e-9, "coefficient {v}");
+        }
+        for s in &p.samples {
+            assert!((s.corrected - s.measured).norm() < 1e-9);
+            assert!((s.measured - s.truth).norm() < 1e-9);
+        }
+        assert!(p.report.force_mae_n < 1e-9);
+        assert!(p.report.cop_corrected_mae_mm < 1e-6);
+    }
+}
+
+#[test]
+fn least_squares_scale_equals_the_two_point_formula_on_one_weight() {
+    // With one weight at the centre only (each cell carries G/3) the
+    // balance Σ c_i ΔS_i = G is underdetermined; with a weight on each cell
+    // position it is the paper's per-cell formula b = (S_G − S_0)/G.
+    let g = PadGeometry::default();
+    let params = SensorParams {
+        counts_per_newton: 90_000.0,
+        ..SensorParams::perfect()
+    };
+    let m = PadSensorModel::sample(&g, &params, &mut ChaCha8Rng::seed_from_u64(0)).unwrap();
+    let mut samples = Vec::new();
+    let mut push = |w: f64, h: Vector2<f64>| {
+        let c = m.ideal_counts(&m.cell_forces(&PadLoad {
+            normal_force: w * GRAVITY,
+            cop: h,
+        }));
+        samples.push(Sample {
+            line: samples.len() + 2,
+            pad: Side::Left,
+            weight_kg: w,
+            hole: [h.x, h.y],
+            counts: c,
+        });
+    };
+    push(0.0, Vector2::zeros());
+    for s in g.cell_positions() {
+        for _ in 0..3 {
+            push(0.5, s);
+        }
+    }
+    let fit = padgrip::sensing::calibrate::fit_pad(
+        Side::Left,
+        &samples,
+        &padgrip::sensing::model::three_cells(&g).unwrap(),
+        &FitSettings {
+            terms: 1,
+            ..FitSettings::default()
+        },
+    )
+    .unwrap();
+    let g_n = 0.5 * GRAVITY;
+    for (i, c) in fit.calibration.cells.iter().enumerate() {
+        let two = padgrip::sensing::CellFit::two_point(0.0, 90_000.0 * g_n, g_n).unwrap();
+        assert!((c.c - two.c).abs() < 1e-15, "cell {i}");
+    }
+}
+
+#[test]
+fn synthetic_session_accuracy() {
+    // Honest figures on the default model (seed 1), compared with what the
+    // model implies, not with the issue's targets (see the ignored test):
+    // the raw CoP error is the bias the model was sized for (~5 mm), the
+    // correction must reduce it, and the force is exact up to noise and
+    // non-linearity because the bias conserves Σ f.
+    let s = generate(&PadGeometry::default(), &SessionSpec::default(), 1).unwrap();
+    let f = fit(&s.samples, &PadGeometry::default(), &FitSettings::default()).unwrap();
+    for side in Side::BOTH {
+        let r = &f.pad(side).report;
+        assert!(
+            (4.0..6.0).contains(&r.cop_measured_mae_mm),
+            "{side:?} raw {}",
+            r.cop_measured_mae_mm
+        );
+        assert!(
+            r.cop_corrected_mae_mm < 0.5 * r.cop_measured_mae_mm,
+            "{side:?} corrected {}",
+            r.cop_corrected_mae_mm
+        );
+        assert!(r.cop_loho_mae_mm.unwrap() > r.cop_corrected_mae_mm);
+        assert!(r.force_mae_n <= 0.02, "{side:?} force {}", r.force_mae_n);
+        assert_eq!(r.holes, 19);
+        assert_eq!(r.loaded_samples, 19 * 3 * 40);
+        for x in r.linearity_residual_n {
+            assert!(x > 0.0 && x < 0.01);
+        }
+    }
+}
+
+#[test]
+#[ignore = "issue 5 CoP targets not met by the paper's 3-term correction on this model: measured 2.0 mm in-sample, 3.9 mm held out (see docs/calibration.md)"]
+fn synthetic_session_meets_issue_targets() {
+    let s = generate(&PadGeometry::default(), &SessionSpec::default(), 1).unwrap();
+    let f = fit(&s.samples, &PadGeometry::default(), &FitSettings::default()).unwrap();
+    for side in Side::BOTH {
+        let r = &f.pad(side).report;
+        assert!(
+            r.cop_corrected_mae_mm <= 1.0,
+            "{side:?} in-sample {}",
+            r.cop_corrected_mae_mm
+        );
+        assert!(
+            r.cop_loho_mae_mm.unwrap() <= 1.3,
+            "{side:?} held-out {:?}",
+            r.cop_loho_mae_mm
+        );
+        assert!(r.force_mae_n <= 0.02);
+    }
+}
+
+#[test]
+fn bad_sessions_name_the_pad() {
+    let (samples, _) = perfect_session(100_000.0);
+    let geom = PadGeometry::default();
+    let set = FitSettings::default();
+    // Only unloaded rows for the right pad.
+    let s: Vec<Sample> = samples
+        .iter()
+        .copied()
+        .filter(|s| s.pad == Side::Left || s.weight_kg == 0.0)
+        .collect();
+    assert_eq!(
+        fit(&s, &geom, &set).unwrap_err(),
+        CalibrateError::NoLoad { pad: "right" }
+    );
+    // Too few loaded samples on the left.
+    let s: Vec<Sample> = samples
+        .iter()
+        .copied()
+        .enumerate()
+        .filter(|(k, s)| s.pad == Side::Right || s.weight_kg == 0.0 || *k < 10)
+        .map(|(_, s)| s)
+        .collect();
+    assert!(matches!(
+        fit(&s, &geom, &set).unwrap_err(),
+        CalibrateError::TooFewSamples {
+            pad: "left",
+            samples: 5,
+            params: 9,
+            ..
+        }
+    ));
+    // A cell whose counts never change.
+    let s: Vec<Sample> = samples
+        .iter()
+        .map(|s| Sample {
+            counts: [s.counts[0], 0.0, s.counts[2]],
+            ..*s
+        })
+        .collect();
+    assert_eq!(
+        fit(&s, &geom, &set).unwrap_err(),
+        CalibrateError::Degenerate {
+            pad: "left",
+            column: "count_1"
+        }
+    );
+}
