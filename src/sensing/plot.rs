@@ -80,7 +80,7 @@ fn grouped(samples: &[Evaluated]) -> Vec<Group> {
 /// Render the figure for both pads; `radius` is the pad radius, m.
 pub fn svg(fit: &CalibrationFit, radius: f64) -> String {
     let w = 2.0 * PANEL;
-    let h = PANEL + 60.0;
+    let h = PANEL + 80.0;
     let mut out = String::new();
     let _ = writeln!(
         out,
@@ -208,8 +208,8 @@ pub fn svg(fit: &CalibrationFit, radius: f64) -> String {
             let _ = writeln!(
                 out,
                 r#"<text x="{}" y="{}">markers: ○ □ △ = {}</text>"#,
-                30.0 + 4.0 * 170.0 - 20.0,
-                ly + 4.0,
+                24.0,
+                ly + 26.0,
                 wl.join(", ")
             );
         }
