@@ -52,7 +52,13 @@ fn synth_then_calibrate_prints_table_and_writes_files() {
         r["cop_measured_mae_mm"].as_f64().unwrap() > r["cop_corrected_mae_mm"].as_f64().unwrap()
     );
     let svg_text = std::fs::read_to_string(&svg).unwrap();
-    assert!(svg_text.starts_with("<svg") && svg_text.contains("corrected"));
+    assert!(svg_text.starts_with("<svg") && svg_text.trim_end().ends_with("</svg>"));
+    // Per pad: 57 (hole, weight) groups, each drawn as truth, measured and
+    // corrected; 3 load cells.
+    for (colour, per_pad) in [("#999", 57), ("#d62728", 57), ("#1f77b4", 57)] {
+        let n = svg_text.matches(&format!("stroke=\"{colour}\"")).count();
+        assert_eq!(n, 2 * per_pad + 1, "{colour}: {n} markers (+1 legend)");
+    }
     // Deterministic: same seed, same bytes; same recording, same JSON.
     let csv2 = d.path().join("again.csv");
     padgrip()
@@ -287,6 +293,11 @@ fn replay_streams_calibrated_readings_and_logs_mcap() {
 #[test]
 fn sense_needs_a_source_and_a_valid_calibration() {
     padgrip().arg("sense").assert().code(2);
+    let a = padgrip()
+        .args(["sense", "--port", "/dev/padgrip-no-such-port"])
+        .assert()
+        .code(2);
+    assert!(String::from_utf8_lossy(&a.get_output().stderr).contains("padgrip-no-such-port"));
     let d = tempfile::tempdir().unwrap();
     let bogus = d.path().join("c.json");
     std::fs::write(&bogus, "{\"format\": \"nope\"}").unwrap();

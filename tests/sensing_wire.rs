@@ -64,15 +64,15 @@ proptest! {
             bytes.extend_from_slice(&encode(f));
         }
         let (got, stats, _) = decode_chunked(&bytes, &cuts);
-        // A false candidate in the garbage could only swallow a real frame
-        // if its CRC matched (p = 2^-16 per candidate): allow that, but
-        // every decoded frame must be one of ours and in order.
-        let want: Vec<Frame> = frames.clone();
-        prop_assert!(got.len() + 1 >= want.len(), "lost {} frames", want.len() - got.len());
-        let mut it = want.iter();
-        for g in &got {
-            prop_assert!(it.any(|w| w == g), "unexpected frame {:?}", g);
-        }
+        // The garbage is heavily biased toward sync bytes, so false
+        // candidates are frequent and each passes the CRC with p = 2^-16: a
+        // few false frames over the whole run are expected. A false frame is
+        // 25 bytes and can overlap (and so cost) at most one real frame; all
+        // other real frames must come out, in order.
+        let real: Vec<&Frame> = got.iter().filter(|g| frames.contains(g)).collect();
+        let false_frames = got.len() - real.len();
+        prop_assert!(real.len() + false_frames >= frames.len(), "lost {} real frames with {} false ones", frames.len() - real.len(), false_frames);
+        prop_assert!(real.windows(2).all(|w| w[0].seq < w[1].seq), "out of order");
         prop_assert_eq!(stats.frames as usize, got.len());
     }
 
