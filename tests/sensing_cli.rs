@@ -312,3 +312,39 @@ fn sense_needs_a_source_and_a_valid_calibration() {
         .code(2);
     assert!(String::from_utf8_lossy(&a.get_output().stderr).contains("calibration"));
 }
+
+#[test]
+fn perfect_sensor_through_the_cli_reports_zero_error() {
+    // `synth calibration --perfect` writes unrounded counts of a sensor with
+    // no errors; the fitted calibration must reproduce the truth to 1e-9.
+    let d = tempfile::tempdir().unwrap();
+    let csv = d.path().join("perfect.csv");
+    padgrip()
+        .args(["synth", "calibration", "--perfect", "-o"])
+        .arg(&csv)
+        .assert()
+        .success();
+    let json = d.path().join("perfect.json");
+    padgrip()
+        .arg("calibrate")
+        .arg(&csv)
+        .arg("-o")
+        .arg(&json)
+        .assert()
+        .success();
+    let cal = padgrip::sensing::Calibration::load(&json).unwrap();
+    for side in ["left", "right"] {
+        let r = &cal.report[side];
+        for k in [
+            "cop_measured_mae_mm",
+            "cop_corrected_mae_mm",
+            "cop_loho_mae_mm",
+        ] {
+            assert!(r[k].as_f64().unwrap() < 1e-6, "{side} {k} = {}", r[k]); // mm, i.e. 1e-9 m
+        }
+        assert!(r["force_mae_n"].as_f64().unwrap() < 1e-9);
+    }
+    for c in &cal.left.cells {
+        assert!((c.c * 110_000.0 - 1.0).abs() < 1e-9 && c.d.abs() < 1e-9);
+    }
+}
