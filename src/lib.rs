@@ -15,4 +15,5 @@ pub mod pad;
 pub mod plan;
 pub mod robot;
 pub mod sensing;
+pub mod task;
 pub mod yaml;

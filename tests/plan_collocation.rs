@@ -36,6 +36,8 @@ fn setup(r: &Robot, nodes: usize, mode: Mode, collision: Option<f64>) -> Setup {
         tilt_weight: 1.0,
         collision_margin: collision,
         collision_activation: 1.0,
+        pad_targets: None,
+        box_centre: None,
     }
 }
 

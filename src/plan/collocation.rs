@@ -38,10 +38,12 @@ pub enum Family {
     Tilt = 7,
     Collision = 8,
     BoxPosition = 9,
+    LeftPosition = 10,
+    RightPosition = 11,
 }
 
 impl Family {
-    pub const ALL: [Family; 10] = [
+    pub const ALL: [Family; 12] = [
         Family::RelativeTranslation,
         Family::LeftOrientation,
         Family::RightOrientation,
@@ -52,6 +54,8 @@ impl Family {
         Family::Tilt,
         Family::Collision,
         Family::BoxPosition,
+        Family::LeftPosition,
+        Family::RightPosition,
     ];
 
     pub fn from_u16(v: u16) -> Option<Family> {
@@ -71,6 +75,8 @@ impl Family {
             Family::Tilt => "tilt",
             Family::Collision => "collision",
             Family::BoxPosition => "box_position",
+            Family::LeftPosition => "left_position",
+            Family::RightPosition => "right_position",
         }
     }
 
@@ -80,7 +86,9 @@ impl Family {
             Family::RelativeTranslation
             | Family::RelativeTranslationLocal
             | Family::Collision
-            | Family::BoxPosition => "m",
+            | Family::BoxPosition
+            | Family::LeftPosition
+            | Family::RightPosition => "m",
             _ => "rad",
         }
     }
@@ -93,6 +101,10 @@ pub enum Mode {
     Exact,
     Normal,
     Rigid,
+    /// Internal (inverse kinematics of a grasp): both pad positions and
+    /// normals given, no closed-chain rows.
+    #[serde(skip)]
+    Grasp,
 }
 
 impl Mode {
@@ -101,6 +113,7 @@ impl Mode {
             Mode::Exact => "exact",
             Mode::Normal => "normal",
             Mode::Rigid => "rigid",
+            Mode::Grasp => "grasp",
         }
     }
 }
@@ -196,6 +209,12 @@ pub struct Setup {
     pub collision_margin: Option<f64>,
     /// Pairs farther than margin + this are left out of a linearisation, m.
     pub collision_activation: f64,
+    /// Pad origin targets (left, right), world (grasp inverse kinematics).
+    pub pad_targets: Option<[Vector3<f64>; 2]>,
+    /// Target of the pads' midpoint (the box centre) and the scale of its
+    /// rows: a scale below 1 makes the ℓ1 merit give way on this target
+    /// first, so an unreachable goal ends at the closest reachable one.
+    pub box_centre: Option<(Vector3<f64>, f64)>,
 }
 
 /// The collocation NLP over the free nodes.
@@ -348,7 +367,16 @@ impl<'a> Collocation<'a> {
                 let m = jacobian.then(|| lin(jl) - lin(jr));
                 push3(&mut out.eq, Family::RelativeTranslation, v, m);
             }
-            Mode::Rigid => {}
+            Mode::Rigid | Mode::Grasp => {}
+        }
+        if let Some([pl, pr]) = self.setup.pad_targets {
+            push3(&mut out.eq, Family::LeftPosition, tl - pl, jacobian.then(|| lin(jl)));
+            push3(&mut out.eq, Family::RightPosition, tr - pr, jacobian.then(|| lin(jr)));
+        }
+        if let Some((c, scale)) = self.setup.box_centre {
+            let v = ((tl + tr) * 0.5 - c) * scale;
+            let m = jacobian.then(|| (lin(jl) + lin(jr)) * (0.5 * scale));
+            push3(&mut out.eq, Family::BoxPosition, v, m);
         }
         match self.setup.mode {
             Mode::Exact => {
@@ -361,7 +389,7 @@ impl<'a> Collocation<'a> {
                     push3(&mut out.eq, f, phi, m);
                 }
             }
-            Mode::Normal => {
+            Mode::Normal | Mode::Grasp => {
                 for (f, rot, (e1, e2), j) in [
                     (Family::LeftNormal, rl, self.e_left, jl),
                     (Family::RightNormal, rr, self.e_right, jr),
