@@ -1,0 +1,316 @@
+//! Two-pad grasp requirement: the friction wrench each pad must supply to
+//! hold a box against gravity and the squeeze force each method asks for.
+//!
+//! # Load sharing (statically indeterminate; this is padgrip's choice)
+//! The gravity wrench of the box, force `G = m g` at the CoM, is taken about
+//! the grasp centre `o` (midpoint of the two pad centres):
+//! `M = (com − o) × G`. **Each pad supplies half**: force `F_i = −G/2` and
+//! moment `−M/2` about `o`. Moved to the pad centre
+//! (`M_i = −M/2 + (o − o_i) × F_i`) and expressed in the pad frame:
+//! * `(f_x, f_y)` = in-plane components of `F_i`, `τ` = z component of `M_i`:
+//!   the pad's **friction wrench** (on the object, about the pad centre);
+//! * the z component of `F_i` is the pad's **normal share** `s_i`: pad i
+//!   presses with `N_i = N + s_i`, where `N` is the **squeeze force** common
+//!   to both pads (for opposed pads the squeeze cancels in the sum);
+//! * the in-plane components of `M_i` are carried by the normal pressure
+//!   distribution, i.e. by the CoP; padgrip takes the measured CoP as given
+//!   (it only shapes the pressure field) and does not check them.
+//!
+//! # Squeeze force
+//! For each method, pad i needs `N_i ≥ f_n,i` (its required normal force for
+//! its friction wrench), so `N ≥ f_n,i − s_i`; the requirement is
+//! `N = max(0, max_i (f_n,i − s_i))`.
+//!
+//! # Margins
+//! * `safety_factor` k ≥ 1 scales the gravity load (equivalently the mass):
+//!   every wrench, normal share and force is multiplied by k (f_n* is linear
+//!   in the wrench).
+//! * `mu_margin` m ∈ [0, 1): the friction coefficient used is `μ (1 − m)`.
+
+use nalgebra::{Isometry3, Vector2, Vector3};
+use serde::{Deserialize, Serialize};
+
+use super::minimum::{MinForce, MinSettings, min_normal_force_with};
+use super::pressure::{FieldKind, PressureField};
+use super::rules::{Method, rule_normal_force};
+use super::{Error, Twist, Wrench, finite, non_negative, positive};
+
+/// One pad's contact.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PadContact {
+    /// Pad frame in the world (origin at the contact-face centre, +z the
+    /// normal into the object).
+    pub pose: Isometry3<f64>,
+    /// Centre of pressure in the pad frame, m.
+    pub cop: Vector2<f64>,
+}
+
+/// Box and pads.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GraspInput {
+    /// Box mass, kg.
+    pub mass: f64,
+    /// Box centre of mass in the world, m.
+    pub com: Vector3<f64>,
+    /// Gravity in the world, m/s² (usually `(0, 0, −9.81)`, see [`GRAVITY`]).
+    pub gravity: Vector3<f64>,
+    /// The two pads (order is kept in the output).
+    pub pads: [PadContact; 2],
+}
+
+/// Standard gravity in the world frame (z up), m/s².
+pub const GRAVITY: Vector3<f64> = Vector3::new(0.0, 0.0, -9.81);
+
+/// Settings of the grasp requirement.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GraspSettings {
+    /// Friction coefficient pad–box (default 0.8).
+    pub mu: f64,
+    /// Pad radius R, m (default `PadGeometry::default().radius` = 0.025).
+    pub radius: f64,
+    /// Safety factor on the gravity load, ≥ 1 (default 1.0: no margin).
+    pub safety_factor: f64,
+    /// Relative μ-uncertainty margin in [0, 1): μ is reduced to μ(1 − m)
+    /// (default 0.0).
+    pub mu_margin: f64,
+    /// Tilt angle θ of the edge-contact rule `μ f_n cos θ`, rad (default 0).
+    pub edge_tilt: f64,
+    /// Largest angle between the pad normals and anti-parallel, degrees
+    /// (default 20).
+    pub max_misalignment_deg: f64,
+    /// Exact-minimum settings (default [`MinSettings::default`]).
+    pub min: MinSettings,
+}
+
+impl Default for GraspSettings {
+    fn default() -> Self {
+        Self {
+            mu: 0.8,
+            radius: crate::pad::PadGeometry::default().radius,
+            safety_factor: 1.0,
+            mu_margin: 0.0,
+            edge_tilt: 0.0,
+            max_misalignment_deg: 20.0,
+            min: MinSettings::default(),
+        }
+    }
+}
+
+impl GraspSettings {
+    /// Check the settings; the error names the field.
+    pub fn validate(&self) -> Result<(), Error> {
+        positive("mu", self.mu)?;
+        positive("radius", self.radius)?;
+        finite("safety_factor", self.safety_factor)?;
+        if self.safety_factor < 1.0 {
+            return Err(Error::OutOfRange {
+                field: "safety_factor".into(),
+                range: "[1, inf)".into(),
+                value: self.safety_factor,
+            });
+        }
+        finite("mu_margin", self.mu_margin)?;
+        if !(0.0..1.0).contains(&self.mu_margin) {
+            return Err(Error::OutOfRange {
+                field: "mu_margin".into(),
+                range: "[0, 1)".into(),
+                value: self.mu_margin,
+            });
+        }
+        finite("edge_tilt", self.edge_tilt)?;
+        finite("max_misalignment_deg", self.max_misalignment_deg)?;
+        if !(0.0..=90.0).contains(&self.max_misalignment_deg) {
+            return Err(Error::OutOfRange {
+                field: "max_misalignment_deg".into(),
+                range: "[0, 90]".into(),
+                value: self.max_misalignment_deg,
+            });
+        }
+        self.min.validate()
+    }
+}
+
+/// Normal force by every method, N. `inf` means the method says no normal
+/// force suffices (edge contact with a moment); `None` that the method is
+/// undefined for this CoP (cop-line with |P| ≥ 2R/3).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct MethodForces {
+    pub exact: f64,
+    pub uniform_line: f64,
+    pub cop_line: Option<f64>,
+    pub ellipsoid: f64,
+    pub edge: f64,
+}
+
+impl MethodForces {
+    /// The value of one method.
+    pub fn get(&self, m: Method) -> Option<f64> {
+        match m {
+            Method::Exact => Some(self.exact),
+            Method::UniformLine => Some(self.uniform_line),
+            Method::CopLine => self.cop_line,
+            Method::Ellipsoid => Some(self.ellipsoid),
+            Method::Edge => Some(self.edge),
+        }
+    }
+    fn map2(&self, o: &Self, f: impl Fn(f64, f64) -> f64) -> Self {
+        Self {
+            exact: f(self.exact, o.exact),
+            uniform_line: f(self.uniform_line, o.uniform_line),
+            cop_line: match (self.cop_line, o.cop_line) {
+                (Some(a), Some(b)) => Some(f(a, b)),
+                _ => None,
+            },
+            ellipsoid: f(self.ellipsoid, o.ellipsoid),
+            edge: f(self.edge, o.edge),
+        }
+    }
+    fn map(&self, f: impl Fn(f64) -> f64) -> Self {
+        self.map2(self, |a, _| f(a))
+    }
+}
+
+/// One pad's part of the requirement.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PadRequirement {
+    /// Friction wrench the pad must apply to the object (pad frame, about the
+    /// pad centre), including the safety factor, N and N·m.
+    pub wrench: Wrench,
+    /// Normal share `s_i` (pad presses with squeeze + s_i), N, with the
+    /// safety factor.
+    pub normal_share: f64,
+    /// CoP used, pad frame, m.
+    pub cop: [f64; 2],
+    /// Pressure model of that CoP.
+    pub field: FieldKind,
+    /// Normal force this pad needs for its wrench, by method, N.
+    pub normal_force: MethodForces,
+    /// Exact minimum with its incipient slip twist and CoR (at μ_eff).
+    pub exact: MinForce,
+}
+
+/// Result of [`requirement`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GraspRequirement {
+    /// Friction coefficient used, μ(1 − margin).
+    pub mu_effective: f64,
+    /// Safety factor used.
+    pub safety_factor: f64,
+    /// Angle between the pad normals and anti-parallel, degrees.
+    pub misalignment_deg: f64,
+    /// Per pad, in input order.
+    pub pads: [PadRequirement; 2],
+    /// Required squeeze force by method, N (`max(0, max_i(f_n,i − s_i))`).
+    pub squeeze: MethodForces,
+}
+
+/// Two-pad requirement (cold start).
+pub fn requirement(
+    input: &GraspInput,
+    settings: &GraspSettings,
+) -> Result<GraspRequirement, Error> {
+    requirement_warm(input, settings, [None, None])
+}
+
+/// Two-pad requirement, warm-starting each pad's exact minimum from a
+/// previous answer's `pads[i].exact.twist`.
+pub fn requirement_warm(
+    input: &GraspInput,
+    settings: &GraspSettings,
+    warm: [Option<Twist>; 2],
+) -> Result<GraspRequirement, Error> {
+    settings.validate()?;
+    non_negative("mass", input.mass)?;
+    for (k, v) in ["com.x", "com.y", "com.z"].iter().zip(input.com.iter()) {
+        finite(k, *v)?;
+    }
+    for (k, v) in ["gravity.x", "gravity.y", "gravity.z"]
+        .iter()
+        .zip(input.gravity.iter())
+    {
+        finite(k, *v)?;
+    }
+    for (i, p) in input.pads.iter().enumerate() {
+        let t = p.pose.translation.vector;
+        let q = p.pose.rotation.coords;
+        if !(t.iter().all(|x| x.is_finite()) && q.iter().all(|x| x.is_finite())) {
+            return Err(Error::NotFinite {
+                field: format!("pads[{i}].pose"),
+                value: f64::NAN,
+            });
+        }
+        super::cop_inside(&format!("pads[{i}].cop"), &p.cop, settings.radius)?;
+    }
+    let n0 = input.pads[0].pose.rotation * Vector3::z();
+    let n1 = input.pads[1].pose.rotation * Vector3::z();
+    let misalignment_deg = (-n0.dot(&n1)).clamp(-1.0, 1.0).acos().to_degrees();
+    if misalignment_deg > settings.max_misalignment_deg {
+        return Err(Error::PadsNotOpposed {
+            angle_deg: misalignment_deg,
+            limit_deg: settings.max_misalignment_deg,
+        });
+    }
+
+    let k = settings.safety_factor;
+    let mu = settings.mu * (1.0 - settings.mu_margin);
+    let r = settings.radius;
+    let o = (input.pads[0].pose.translation.vector + input.pads[1].pose.translation.vector) / 2.0;
+    let g_force = input.gravity * (input.mass * k);
+    let g_moment = (input.com - o).cross(&g_force);
+    let share_f = -g_force / 2.0;
+    let share_m = -g_moment / 2.0;
+
+    let mut pads = Vec::with_capacity(2);
+    for (i, p) in input.pads.iter().enumerate() {
+        let oi = p.pose.translation.vector;
+        let m_i = share_m + (o - oi).cross(&share_f);
+        let f_loc = p.pose.rotation.inverse() * share_f;
+        let m_loc = p.pose.rotation.inverse() * m_i;
+        let wrench = Wrench::new(f_loc.x, f_loc.y, m_loc.z);
+        let field = PressureField::from_cop(r, p.cop).map_err(|e| rename_cop(e, i))?;
+        let exact = min_normal_force_with(&field, &wrench, mu, warm[i], &settings.min)?;
+        let pd = p.cop.norm();
+        let rule = |m: Method| {
+            rule_normal_force(m, &wrench, mu, r, pd, settings.edge_tilt).unwrap_or(f64::NAN)
+        };
+        let cop_line = rule_normal_force(Method::CopLine, &wrench, mu, r, pd, settings.edge_tilt);
+        pads.push(PadRequirement {
+            wrench,
+            normal_share: f_loc.z,
+            cop: [p.cop.x, p.cop.y],
+            field: field.kind(),
+            normal_force: MethodForces {
+                exact: exact.f_n,
+                uniform_line: rule(Method::UniformLine),
+                cop_line,
+                ellipsoid: rule(Method::Ellipsoid),
+                edge: rule(Method::Edge),
+            },
+            exact,
+        });
+    }
+    let need = |p: &PadRequirement| p.normal_force.map(|f| f - p.normal_share);
+    let squeeze = need(&pads[0]).map2(&need(&pads[1]), |a, b| a.max(b).max(0.0));
+    Ok(GraspRequirement {
+        mu_effective: mu,
+        safety_factor: k,
+        misalignment_deg,
+        pads: [pads[0], pads[1]],
+        squeeze,
+    })
+}
+
+fn rename_cop(e: Error, i: usize) -> Error {
+    match e {
+        Error::CopOutsidePad {
+            x, y, norm, radius, ..
+        } => Error::CopOutsidePad {
+            field: format!("pads[{i}].cop"),
+            x,
+            y,
+            norm,
+            radius,
+        },
+        other => other,
+    }
+}
