@@ -146,6 +146,15 @@ pub fn min_normal_force_with(
             break;
         }
         let slope = g2.dot(&dz);
+        if slope.abs() <= 1e-13 * ev.h {
+            // Predicted decrease below the rounding of h: a line search can
+            // no longer judge the step; take the Newton step and stop.
+            zeta += b1 * dz.x + b2 * dz.y;
+            ev = evaluate(field, &to_xi(&zeta), quad);
+            evaluations += 1;
+            converged = true;
+            break;
+        }
         let mut alpha = 1.0;
         let mut accepted = false;
         for _ in 0..40 {
