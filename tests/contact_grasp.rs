@@ -1,0 +1,179 @@
+//! Two-pad grasp requirement against hand-derived load sharing.
+
+use clap::Parser;
+use nalgebra::{Vector2, Vector3};
+use padgrip::cli::{Cli, Command};
+use padgrip::contact::Error;
+use padgrip::contact::grasp::{self, GraspInput, GraspSettings};
+
+const G: f64 = 9.81;
+
+/// The `grip-force` set-up from command-line words.
+fn setup(words: &[&str]) -> (GraspInput, GraspSettings) {
+    let mut argv = vec!["padgrip", "grip-force"];
+    argv.extend_from_slice(words);
+    let cli = Cli::try_parse_from(argv).unwrap();
+    let Command::GripForce(a) = cli.command else {
+        panic!()
+    };
+    padgrip::cli::grip_force::build(&a).unwrap()
+}
+
+#[test]
+fn centred_box_each_pad_carries_half_the_weight() {
+    // m g split equally, friction along pad +y (up), no moment, no normal
+    // share; uniform pressure: every rule gives (m g / 2)/μ.
+    let (input, s) = setup(&["--mass", "0.2"]);
+    let req = grasp::requirement(&input, &s).unwrap();
+    let half = 0.2 * G / 2.0;
+    for p in &req.pads {
+        assert!(p.wrench.fx.abs() < 1e-12 && (p.wrench.fy - half).abs() < 1e-12);
+        assert!(p.wrench.tau.abs() < 1e-14 && p.normal_share.abs() < 1e-12);
+    }
+    let expect = half / 0.8;
+    for v in [
+        req.squeeze.exact,
+        req.squeeze.uniform_line,
+        req.squeeze.cop_line.unwrap(),
+        req.squeeze.ellipsoid,
+        req.squeeze.edge,
+    ] {
+        assert!((v - expect).abs() < 1e-9 * expect, "{v} vs {expect}");
+    }
+}
+
+#[test]
+fn com_offset_gives_opposite_torsions() {
+    // CoM dx forward: gravity moment about the grasp axis m g dx, half per
+    // pad. Left pad normal −y: τ_left = +m g dx/2; right pad normal +y:
+    // τ_right = −m g dx/2. Uniform line: f/μ + 3τ/(2μR).
+    let (input, s) = setup(&["--mass", "0.2", "--com-offset", "0.02,0,0"]);
+    let req = grasp::requirement(&input, &s).unwrap();
+    let t = 0.2 * G * 0.02 / 2.0;
+    assert!((req.pads[0].wrench.tau - t).abs() < 1e-12);
+    assert!((req.pads[1].wrench.tau + t).abs() < 1e-12);
+    let f = 0.2 * G / 2.0;
+    let u = f / 0.8 + 1.5 * t / (0.8 * 0.025);
+    assert!((req.squeeze.uniform_line - u).abs() < 1e-12 * u);
+    // Centred CoP: both pads are mirror images; exact is the same for both.
+    let (a, b) = (
+        req.pads[0].normal_force.exact,
+        req.pads[1].normal_force.exact,
+    );
+    assert!((a - b).abs() < 1e-9 * a);
+}
+
+#[test]
+fn cop_side_decides_which_pad_limits() {
+    // Same CoP (6.25 mm along pad x) on both pads: for the left pad it is on
+    // the moment's side, for the right pad (x = world −x) it is opposed, so
+    // the right pad needs more and the paper's cop-line is short for it.
+    let (input, s) = setup(&[
+        "--mass",
+        "0.2",
+        "--com-offset",
+        "0.02,0,0",
+        "--cop",
+        "0.00625,0",
+    ]);
+    let req = grasp::requirement(&input, &s).unwrap();
+    let (l, r) = (&req.pads[0].normal_force, &req.pads[1].normal_force);
+    assert!(l.exact < r.exact);
+    assert!(
+        r.cop_line.unwrap() < r.exact,
+        "paper short on the opposed pad"
+    );
+    assert!(
+        l.cop_line.unwrap() > l.exact,
+        "paper over-grips on the same-side pad"
+    );
+    assert_eq!(req.squeeze.exact, r.exact.max(l.exact));
+}
+
+#[test]
+fn roll_puts_gravity_on_the_normals() {
+    // Grasp rolled by φ about world x: per pad tangential m g cos φ / 2 and
+    // normal share ∓ m g sin φ / 2 (upper pad presses less). Squeeze =
+    // max_i (f_n,i − share_i) = (m g/2)(cos φ/μ + sin φ).
+    let phi: f64 = 12f64.to_radians();
+    let (input, s) = setup(&["--mass", "0.3", "--roll-deg", "12"]);
+    let req = grasp::requirement(&input, &s).unwrap();
+    let h = 0.3 * G / 2.0;
+    assert!((req.pads[0].normal_share + h * phi.sin()).abs() < 1e-12);
+    assert!((req.pads[1].normal_share - h * phi.sin()).abs() < 1e-12);
+    let expect = h * (phi.cos() / 0.8 + phi.sin());
+    assert!((req.squeeze.exact - expect).abs() < 1e-9 * expect);
+    // Force balance in the world: Σ R_i (f_x, f_y, share) = −m g.
+    let mut sum = Vector3::zeros();
+    for (p, c) in req.pads.iter().zip(&input.pads) {
+        sum += c.pose.rotation * Vector3::new(p.wrench.fx, p.wrench.fy, p.normal_share);
+    }
+    assert!((sum + input.gravity * 0.3).norm() < 1e-12);
+}
+
+#[test]
+fn margins_scale_as_documented() {
+    let (input, mut s) = setup(&[
+        "--mass",
+        "0.2",
+        "--com-offset",
+        "0.01,0,0.02",
+        "--tilt-deg",
+        "30",
+        "--cop",
+        "0.003,-0.002",
+    ]);
+    let base = grasp::requirement(&input, &s).unwrap();
+    s.safety_factor = 1.5;
+    let k = grasp::requirement(&input, &s).unwrap();
+    assert!((k.squeeze.exact - 1.5 * base.squeeze.exact).abs() < 1e-9 * k.squeeze.exact);
+    s.safety_factor = 1.0;
+    s.mu_margin = 0.2;
+    let m = grasp::requirement(&input, &s).unwrap();
+    assert!((m.mu_effective - 0.64).abs() < 1e-15);
+    let want = base.pads[1].normal_force.exact / 0.8;
+    assert!((m.pads[1].normal_force.exact - want).abs() < 1e-9 * want);
+    // Warm start from the previous answer: same result.
+    let w = grasp::requirement_warm(
+        &input,
+        &s,
+        [Some(m.pads[0].exact.twist), Some(m.pads[1].exact.twist)],
+    )
+    .unwrap();
+    assert!((w.squeeze.exact - m.squeeze.exact).abs() < 1e-12 * m.squeeze.exact);
+}
+
+#[test]
+fn bad_grasp_inputs() {
+    let (mut input, s) = setup(&["--mass", "0.2"]);
+    input.mass = -1.0;
+    let e = grasp::requirement(&input, &s).unwrap_err();
+    assert!(
+        matches!(&e, Error::Negative { field, .. } if field == "mass"),
+        "{e}"
+    );
+    let (mut input, s) = setup(&["--mass", "0.2"]);
+    input.pads[1].cop = Vector2::new(0.0, 0.026);
+    let e = grasp::requirement(&input, &s).unwrap_err();
+    assert!(e.to_string().contains("pads[1].cop"), "{e}");
+    let (mut input, s) = setup(&["--mass", "0.2"]);
+    input.pads[1].pose = input.pads[0].pose; // same normal: not a squeeze
+    let e = grasp::requirement(&input, &s).unwrap_err();
+    assert!(matches!(e, Error::PadsNotOpposed { .. }), "{e}");
+    let (input, mut s) = setup(&["--mass", "0.2"]);
+    s.mu = 0.0;
+    assert!(
+        grasp::requirement(&input, &s)
+            .unwrap_err()
+            .to_string()
+            .contains("mu")
+    );
+    s.mu = 0.8;
+    s.safety_factor = 0.5;
+    assert!(
+        grasp::requirement(&input, &s)
+            .unwrap_err()
+            .to_string()
+            .contains("safety_factor")
+    );
+}

@@ -1,0 +1,234 @@
+//! Exact minimum normal force: brute force, optimality, warm starts, the
+//! paper's rules against it, bad inputs.
+
+use nalgebra::Vector2;
+use padgrip::contact::minimum::{MinSettings, brute_force_normal_force, min_normal_force_with};
+use padgrip::contact::wrench::QuadSettings;
+use padgrip::contact::{
+    Error, PressureField, Twist, Wrench, friction_wrench, min_normal_force, rules,
+};
+use proptest::prelude::*;
+
+const R: f64 = 0.025;
+const MU: f64 = 0.8;
+
+fn cases() -> Vec<(PressureField, Wrench)> {
+    let lin = PressureField::linear(R, Vector2::new(0.25 * R, 0.0)).unwrap();
+    let lin2 = PressureField::linear(R, Vector2::new(-0.08 * R, 0.15 * R)).unwrap();
+    let uni = PressureField::uniform(R).unwrap();
+    let clip = PressureField::clipped(R, Vector2::new(0.0, 0.6 * R)).unwrap();
+    let pts = PressureField::sampled(
+        R,
+        vec![
+            Vector2::new(0.0, 0.0),
+            Vector2::new(0.02, 0.0),
+            Vector2::new(-0.01, 0.015),
+            Vector2::new(-0.01, -0.02),
+        ],
+        vec![1.0, 0.5, 2.0, 0.7],
+    )
+    .unwrap();
+    vec![
+        (lin.clone(), Wrench::new(0.0, 1.0, -0.3 * R)),
+        (lin.clone(), Wrench::new(0.0, 1.0, 0.4 * R)),
+        (lin, Wrench::new(0.3, -0.8, 0.05 * R)),
+        (lin2, Wrench::new(-0.5, 0.7, 0.2 * R)),
+        (uni.clone(), Wrench::new(0.0, 1.0, 0.6 * R)),
+        (uni, Wrench::new(0.0, 0.0, 1.0)),
+        (clip.clone(), Wrench::new(0.0, 1.0, 0.0)),
+        (clip, Wrench::new(0.4, 0.2, -0.3 * R)),
+        (pts, Wrench::new(0.2, 1.0, 0.2 * R)),
+    ]
+}
+
+#[test]
+fn exact_never_below_brute_force_and_within_1e4() {
+    // Brute force: max of (w·η)/(μ h(η)) over 1e5 unit twists (a lower bound
+    // of the true maximum). Newton must reach at least it, and not exceed it
+    // by more than the lattice's resolution (1e-4 relative).
+    for (f, w) in cases() {
+        let exact = min_normal_force(&f, &w, MU, None).unwrap();
+        assert!(exact.converged);
+        let brute = brute_force_normal_force(&f, &w, MU, 100_000).unwrap();
+        assert!(
+            exact.f_n >= brute * (1.0 - 1e-12),
+            "{:?} {w:?}: exact {} < brute {brute}",
+            f.kind(),
+            exact.f_n
+        );
+        assert!(
+            (exact.f_n - brute) / brute < 1e-4,
+            "{:?} {w:?}: exact {} vs brute {brute}",
+            f.kind(),
+            exact.f_n
+        );
+    }
+}
+
+#[test]
+fn slip_twist_produces_the_required_wrench() {
+    // Optimality: at f_n*, the object sliding with the slip twist meets
+    // friction exactly equal to the required wrench (w = −μ f_n* ∇h(−η*)).
+    for (f, w) in cases() {
+        let m = min_normal_force(&f, &w, MU, None).unwrap();
+        let got = friction_wrench(&f, &m.twist, MU, m.f_n);
+        let scale = w.force_norm() + w.tau.abs() / R;
+        assert!((got.fx - w.fx).abs() < 1e-8 * scale, "{got:?} vs {w:?}");
+        assert!((got.fy - w.fy).abs() < 1e-8 * scale, "{got:?} vs {w:?}");
+        assert!(
+            (got.tau - w.tau).abs() < 1e-8 * scale * R,
+            "{got:?} vs {w:?}"
+        );
+        if let Some(c) = m.cor {
+            let t = m.twist;
+            // CoR: where v + ω ẑ×r = 0.
+            assert!((t.vx - t.omega * c[1]).abs() < 1e-12 && (t.vy + t.omega * c[0]).abs() < 1e-12);
+        }
+    }
+}
+
+#[test]
+fn uniform_closed_form_limits() {
+    // Pure force on the uniform field: f_n* = |f|/μ (translation); pure
+    // moment: τ/(⅔ μ R); slip is a translation against the force / a rotation
+    // about the centre.
+    let f = PressureField::uniform(R).unwrap();
+    let m = min_normal_force(&f, &Wrench::new(0.3, 0.4, 0.0), MU, None).unwrap();
+    assert!((m.f_n - 0.5 / MU).abs() < 1e-9 * m.f_n);
+    assert!(m.twist.omega.abs() < 1e-9 / R);
+    assert!((m.twist.vx + 0.6).abs() < 1e-9 && (m.twist.vy + 0.8).abs() < 1e-9);
+    let tau = 0.01;
+    let m = min_normal_force(&f, &Wrench::new(0.0, 0.0, tau), MU, None).unwrap();
+    let expect = tau / (2.0 / 3.0 * MU * R);
+    assert!((m.f_n - expect).abs() < 1e-9 * expect);
+    let c = m.cor.unwrap();
+    assert!(c[0].abs() < 1e-9 * R && c[1].abs() < 1e-9 * R);
+    // A zero wrench needs no force.
+    let z = min_normal_force(&f, &Wrench::new(0.0, 0.0, 0.0), MU, None).unwrap();
+    assert_eq!(z.f_n, 0.0);
+}
+
+#[test]
+fn warm_start_gives_the_same_answer() {
+    for (f, w) in cases() {
+        let cold = min_normal_force(&f, &w, MU, None).unwrap();
+        let w2 = Wrench::new(w.fx * 1.01, w.fy * 0.99, w.tau * 1.02);
+        let c2 = min_normal_force(&f, &w2, MU, None).unwrap();
+        let warm = min_normal_force(&f, &w2, MU, Some(cold.twist)).unwrap();
+        assert!((warm.f_n - c2.f_n).abs() < 1e-12 * c2.f_n);
+        // A useless warm start (opposite direction) falls back to cold.
+        let bad = Twist::new(-cold.twist.vx, -cold.twist.vy, -cold.twist.omega);
+        let m = min_normal_force(&f, &w, MU, Some(bad)).unwrap();
+        assert!((m.f_n - cold.f_n).abs() < 1e-12 * cold.f_n);
+    }
+}
+
+#[test]
+fn f_n_star_is_resolution_independent() {
+    let fine = MinSettings {
+        quad: QuadSettings {
+            gauss_points: 30,
+            max_panel: 0.05,
+            first_panel: 0.25,
+            far_ratio: 100.0,
+            far_points: 30,
+        },
+        ..MinSettings::default()
+    };
+    for (f, w) in cases() {
+        let a = min_normal_force(&f, &w, MU, None).unwrap();
+        let b = min_normal_force_with(&f, &w, MU, None, &fine).unwrap();
+        assert!(
+            (a.f_n - b.f_n).abs() < 1e-11 * a.f_n,
+            "{} vs {}",
+            a.f_n,
+            b.f_n
+        );
+    }
+}
+
+#[test]
+fn paper_claim_b_n_inside_is_false() {
+    // B_n (f = 0) must be outside: the exact f_n* of the wrench (0, 0, B_n)
+    // exceeds f_n for every CoP offset above zero.
+    for frac in [0.01, 0.05, 0.1, 0.15, 0.2, 0.25] {
+        let p = frac * R;
+        let f = PressureField::linear(R, Vector2::new(p, 0.0)).unwrap();
+        let (_, tb) = rules::point_b_n(MU, 1.0, R, p);
+        let m = min_normal_force(&f, &Wrench::new(0.0, 0.0, tb), MU, None).unwrap();
+        assert!(m.f_n > 1.0 + 1e-6, "frac {frac}: f_n* {}", m.f_n);
+    }
+    // And at p = 0 B_0 = ⅔ μ f_n R is exactly on the curve.
+    let f = PressureField::uniform(R).unwrap();
+    let (_, tb) = rules::point_b_n(MU, 1.0, R, 0.0);
+    let m = min_normal_force(&f, &Wrench::new(0.0, 0.0, tb), MU, None).unwrap();
+    assert!((m.f_n - 1.0).abs() < 1e-9);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+    /// Documented case: CoP 0.25 R along +x, friction along +y (f > 0), so a
+    /// moment on the CoP's side is τ > 0. With the moment opposed (τ ≤ 0) the
+    /// paper's CoP control line asks for less than the exact minimum: it
+    /// would let the box slip. This is the property, not a bug.
+    #[test]
+    fn paper_line_is_short_for_opposed_moment(
+        f in 0.05f64..5.0,
+        ratio in 0.0f64..2.0,
+        mu in 0.2f64..1.5,
+    ) {
+        let p = 0.25 * R;
+        let field = PressureField::linear(R, Vector2::new(p, 0.0)).unwrap();
+        let tau = -ratio * f * R;
+        let exact = min_normal_force(&field, &Wrench::new(0.0, f, tau), mu, None).unwrap();
+        let paper = rules::cop_line(f, tau.abs(), mu, R, p).unwrap();
+        prop_assert!(paper < exact.f_n, "paper {} exact {}", paper, exact.f_n);
+    }
+
+    /// Exact f_n* scales linearly with the wrench and with 1/μ.
+    #[test]
+    fn exact_is_homogeneous(
+        fx in -1.0f64..1.0, fy in -1.0f64..1.0, t in -1.0f64..1.0,
+        k in 0.1f64..10.0,
+    ) {
+        prop_assume!(fx.abs() + fy.abs() + t.abs() > 1e-3);
+        let field = PressureField::linear(R, Vector2::new(0.1 * R, -0.05 * R)).unwrap();
+        let w = Wrench::new(fx, fy, t * R);
+        let a = min_normal_force(&field, &w, MU, None).unwrap();
+        let b = min_normal_force(&field, &Wrench::new(k * fx, k * fy, k * t * R), MU / 2.0, None).unwrap();
+        prop_assert!((b.f_n - 2.0 * k * a.f_n).abs() < 1e-9 * b.f_n);
+    }
+}
+
+#[test]
+fn bad_inputs_name_the_parameter() {
+    let e = PressureField::uniform(0.0).unwrap_err();
+    assert!(
+        matches!(&e, Error::NotPositive { field, .. } if field == "radius"),
+        "{e}"
+    );
+    let e = PressureField::uniform(-1.0).unwrap_err();
+    assert!(e.to_string().contains("radius"));
+    let e = PressureField::from_cop(R, Vector2::new(0.03, 0.0)).unwrap_err();
+    assert!(matches!(e, Error::CopOutsidePad { .. }), "{e}");
+    let e = PressureField::from_cop(R, Vector2::new(f64::NAN, 0.0)).unwrap_err();
+    assert!(e.to_string().contains("cop.x"), "{e}");
+    let e = PressureField::linear(R, Vector2::new(0.3 * R, 0.0)).unwrap_err();
+    assert!(e.to_string().contains("R/4"), "{e}");
+    let f = PressureField::uniform(R).unwrap();
+    for mu in [0.0, -0.5, f64::NAN] {
+        let e = min_normal_force(&f, &Wrench::new(1.0, 0.0, 0.0), mu, None).unwrap_err();
+        assert!(e.to_string().starts_with("mu "), "{e}");
+    }
+    let e = min_normal_force(&f, &Wrench::new(1.0, f64::NAN, 0.0), MU, None).unwrap_err();
+    assert!(e.to_string().contains("wrench.fy"), "{e}");
+    let e = PressureField::sampled(R, vec![Vector2::zeros()], vec![-1.0]).unwrap_err();
+    assert!(e.to_string().contains("forces[0]"), "{e}");
+    let e =
+        padgrip::contact::plot::limit_curve(&f, MU, -2.0, 36, &MinSettings::default()).unwrap_err();
+    assert!(
+        matches!(&e, Error::Negative { field, .. } if field == "normal_force"),
+        "{e}"
+    );
+}
