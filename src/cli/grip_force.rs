@@ -23,7 +23,7 @@ use crate::contact::rules::Method;
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Box mass, kg.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub mass: f64,
     /// CoM offset from the grasp centre in the box frame, m, as DX,DY,DZ.
     #[arg(long, default_value = "0,0,0", allow_hyphen_values = true)]
@@ -35,7 +35,7 @@ pub struct Args {
     #[arg(long, allow_hyphen_values = true)]
     pub cop_right: Option<String>,
     /// Distance between the two pad faces (box width), m.
-    #[arg(long, default_value_t = 0.1)]
+    #[arg(long, default_value_t = 0.1, allow_hyphen_values = true)]
     pub gap: f64,
     /// Box pitch about the grasp axis (world y), degrees.
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
@@ -47,16 +47,16 @@ pub struct Args {
     #[arg(long, default_value = "0,0,-9.81", allow_hyphen_values = true)]
     pub gravity: String,
     /// Friction coefficient μ.
-    #[arg(long, default_value_t = 0.8)]
+    #[arg(long, default_value_t = 0.8, allow_hyphen_values = true)]
     pub mu: f64,
     /// Pad radius R, m.
-    #[arg(long, default_value_t = 0.025)]
+    #[arg(long, default_value_t = crate::pad::PadGeometry::default().radius, allow_hyphen_values = true)]
     pub radius: f64,
     /// Safety factor on the gravity load (>= 1).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
     pub safety: f64,
     /// Relative μ-uncertainty margin in [0, 1): μ is reduced to μ(1 − margin).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub mu_margin: f64,
     /// Tilt angle θ of the edge-contact rule, degrees.
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]

@@ -15,13 +15,13 @@ use crate::contact::{self, PressureField};
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Pad radius R, m.
-    #[arg(long, default_value_t = 0.025)]
+    #[arg(long, default_value_t = crate::pad::PadGeometry::default().radius, allow_hyphen_values = true)]
     pub radius: f64,
     /// Friction coefficient μ.
-    #[arg(long, default_value_t = 0.8)]
+    #[arg(long, default_value_t = 0.8, allow_hyphen_values = true)]
     pub mu: f64,
     /// Normal force f_n, N.
-    #[arg(long, default_value_t = 2.0)]
+    #[arg(long, default_value_t = 2.0, allow_hyphen_values = true)]
     pub normal_force: f64,
     /// Centre of pressure in the pad frame, m, as X,Y.
     #[arg(long, default_value = "0,0", allow_hyphen_values = true)]
@@ -31,7 +31,7 @@ pub struct Args {
     #[arg(long, value_delimiter = ',')]
     pub method: Vec<String>,
     /// Points on the exact curve.
-    #[arg(long, default_value_t = 360)]
+    #[arg(long, default_value_t = 360, allow_hyphen_values = true)]
     pub points: usize,
     /// Tilt angle θ of the edge-contact rule, degrees.
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
