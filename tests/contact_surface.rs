@@ -282,3 +282,65 @@ fn gradient_and_hessian_match_finite_differences() {
         }
     }
 }
+
+/// Independent high-accuracy reference for the linear field: polar
+/// coordinates about a point `o` inside the disk (the CoR or the pad centre),
+/// `n_phi` trapezoid angles (the integrand is smooth and periodic in φ) and
+/// 24 Gauss points on each ray `[0, ρ(φ)]`, with the defining integrands
+/// `f = −∫ μ p v̂`, `τ = −∫ μ p (r × v̂)` evaluated point by point.
+fn reference_inside(f: &PressureField, t: &Twist, o: Vector2<f64>, n_phi: usize) -> Vector3<f64> {
+    let (xg, wg) = padgrip::contact::wrench::gauss_legendre(24);
+    let mut acc = Vector3::zeros();
+    for j in 0..n_phi {
+        let phi = 2.0 * PI * j as f64 / n_phi as f64;
+        let e = Vector2::new(phi.cos(), phi.sin());
+        // |o + ρ e| = R.
+        let b = o.dot(&e);
+        let rho = -b + (b * b + R * R - o.norm_squared()).sqrt();
+        for (xi, wi) in xg.iter().zip(wg) {
+            let s = 0.5 * rho * (xi + 1.0);
+            let x = o + e * s;
+            let w = 0.5 * rho * wi * s * (2.0 * PI / n_phi as f64);
+            let v = Vector2::new(t.vx - t.omega * x.y, t.vy + t.omega * x.x);
+            let u = v / v.norm();
+            let p = f.pressure(&x) * MU * FN * w;
+            acc -= p * Vector3::new(u.x, u.y, x.x * u.y - x.y * u.x);
+        }
+    }
+    acc
+}
+
+#[test]
+fn off_centre_cors_match_an_independent_polar_rule_to_1e9() {
+    // CoR inside (polar about the CoR: v̂ is constant on each ray, so the
+    // radial Gauss rule is exact; the angular rule converges like
+    // (|c|/R)^N) and CoR outside (polar about the pad centre: |v| is smooth
+    // on the disk, the angular rule converges like (R/|c|)^N).
+    let fields = [
+        PressureField::uniform(R).unwrap(),
+        PressureField::linear(R, Vector2::new(0.25 * R, 0.0)).unwrap(),
+        PressureField::linear(R, Vector2::new(-0.1 * R, 0.2 * R)).unwrap(),
+    ];
+    for f in &fields {
+        for (c, inside) in [
+            (Vector2::new(0.5 * R, 0.1 * R), true),
+            (Vector2::new(-0.2 * R, -0.6 * R), true),
+            (Vector2::new(1.6 * R, -0.3 * R), false),
+            (Vector2::new(0.0, 4.0 * R), false),
+        ] {
+            for omega in [1.0, -1.0] {
+                let t = Twist::rotation_about(c, omega);
+                let o = if inside { c } else { Vector2::zeros() };
+                let reference = reference_inside(f, &t, o, 6000);
+                let w = friction_wrench(f, &t, MU, FN).as_vector();
+                let e = (w - reference).component_div(&Vector3::new(1.0, 1.0, R));
+                assert!(
+                    e.norm() < 1e-9 * MU * FN,
+                    "{:?} cor {c:?}: {w:?} vs {reference:?} err {:e}",
+                    f.kind(),
+                    e.norm()
+                );
+            }
+        }
+    }
+}
