@@ -64,6 +64,32 @@ fn limit_curve_shows_the_paper_line_leaving_the_curve() {
 }
 
 #[test]
+fn limit_curve_png() {
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("lc.png");
+    let out = padgrip()
+        .args([
+            "limit-curve",
+            "--cop",
+            "0,0.004",
+            "--points",
+            "72",
+            "--plot",
+        ])
+        .arg(&png)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let b = std::fs::read(&png).unwrap();
+    assert_eq!(&b[..8], b"\x89PNG\r\n\x1a\n");
+    assert!(b.len() > 5000);
+}
+
+#[test]
 fn limit_curve_bad_input_exits_2_and_writes_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let csv = dir.path().join("x.csv");
@@ -77,7 +103,7 @@ fn limit_curve_bad_input_exits_2_and_writes_nothing() {
         (vec!["--cop", "NaN,0"], "cop.x"),
         (vec!["--cop", "0.01"], "--cop"),
         (vec!["--method", "magic"], "--method"),
-        (vec!["--plot", "x.png"], "--plot"),
+        (vec!["--plot", "x.pdf"], "--plot"),
     ] {
         let out = padgrip()
             .arg("limit-curve")

@@ -39,7 +39,7 @@ pub struct Args {
     /// Write every curve and line as CSV (series,f_y_n,tau_nm).
     #[arg(long)]
     pub csv: Option<PathBuf>,
-    /// Draw the slice and the lines (.svg).
+    /// Draw the slice and the lines: .svg (labelled) or .png (same plot, no text).
     #[arg(long)]
     pub plot: Option<PathBuf>,
 }
@@ -97,9 +97,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
     };
     if let Some(p) = &args.plot {
         let ext = p.extension().and_then(|e| e.to_str()).unwrap_or("");
-        if ext != "svg" {
+        if ext != "svg" && ext != "png" {
             return Err(CliError::input(format!(
-                "--plot: {} must end in .svg (PNG is not built in)",
+                "--plot: {} must end in .svg or .png",
                 p.display()
             )));
         }
@@ -362,8 +362,12 @@ pub fn run(args: Args) -> Result<(), CliError> {
             r * 1e3,
             pd / r
         );
-        let svg = plot::svg(&title, &series);
-        crate::io::write_atomic(path, svg.as_bytes())
+        let bytes = if path.extension().and_then(|e| e.to_str()) == Some("png") {
+            plot::png(&series).map_err(|e| CliError::job(format!("rendering PNG: {e}")))?
+        } else {
+            plot::svg(&title, &series).into_bytes()
+        };
+        crate::io::write_atomic(path, &bytes)
             .map_err(|e| CliError::job(format!("writing {}: {e}", path.display())))?;
     }
     print!("{out}");

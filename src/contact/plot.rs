@@ -132,38 +132,95 @@ pub struct Series {
     pub markers: bool,
 }
 
-/// Render series as an SVG document with axes (f_y in N, τ in N·mm).
-pub fn svg(title: &str, series: &[Series]) -> String {
-    let (w, h) = (760.0, 560.0);
-    let (ml, mr, mt, mb) = (80.0, 200.0, 40.0, 60.0);
-    let mut xmin = f64::INFINITY;
-    let mut xmax = f64::NEG_INFINITY;
-    let mut ymin = f64::INFINITY;
-    let mut ymax = f64::NEG_INFINITY;
-    for s in series {
-        for p in &s.points {
-            if p[0].is_finite() && p[1].is_finite() {
-                xmin = xmin.min(p[0]);
-                xmax = xmax.max(p[0]);
-                ymin = ymin.min(p[1] * 1e3);
-                ymax = ymax.max(p[1] * 1e3);
+/// Axis ranges and the data → pixel map shared by the SVG and PNG output.
+struct Layout {
+    w: f64,
+    h: f64,
+    ml: f64,
+    mt: f64,
+    pw: f64,
+    ph: f64,
+    xmin: f64,
+    xmax: f64,
+    ymin: f64,
+    ymax: f64,
+}
+
+impl Layout {
+    fn new(series: &[Series]) -> Self {
+        let (w, h) = (760.0, 560.0);
+        let (ml, mr, mt, mb) = (80.0, 200.0, 40.0, 60.0);
+        let mut xmin = f64::INFINITY;
+        let mut xmax = f64::NEG_INFINITY;
+        let mut ymin = f64::INFINITY;
+        let mut ymax = f64::NEG_INFINITY;
+        for s in series {
+            for p in &s.points {
+                if p[0].is_finite() && p[1].is_finite() {
+                    xmin = xmin.min(p[0]);
+                    xmax = xmax.max(p[0]);
+                    ymin = ymin.min(p[1] * 1e3);
+                    ymax = ymax.max(p[1] * 1e3);
+                }
             }
         }
+        if !xmin.is_finite() {
+            (xmin, xmax, ymin, ymax) = (-1.0, 1.0, -1.0, 1.0);
+        }
+        let pad = |lo: f64, hi: f64| {
+            let d = (hi - lo).max(1e-9) * 0.06;
+            (lo - d, hi + d)
+        };
+        let (xmin, xmax) = pad(xmin, xmax);
+        let (ymin, ymax) = pad(ymin, ymax);
+        Self {
+            w,
+            h,
+            ml,
+            mt,
+            pw: w - ml - mr,
+            ph: h - mt - mb,
+            xmin,
+            xmax,
+            ymin,
+            ymax,
+        }
     }
-    if !xmin.is_finite() {
-        (xmin, xmax, ymin, ymax) = (-1.0, 1.0, -1.0, 1.0);
+    fn sx(&self, x: f64) -> f64 {
+        self.ml + (x - self.xmin) / (self.xmax - self.xmin) * self.pw
     }
-    let pad = |lo: f64, hi: f64| {
-        let d = (hi - lo).max(1e-9) * 0.06;
-        (lo - d, hi + d)
-    };
-    let (xmin, xmax) = pad(xmin, xmax);
-    let (ymin, ymax) = pad(ymin, ymax);
-    let pw = w - ml - mr;
-    let ph = h - mt - mb;
-    let sx = |x: f64| ml + (x - xmin) / (xmax - xmin) * pw;
-    let sy = |y: f64| mt + (ymax - y * 1e3) / (ymax - ymin) * ph;
-    let syk = |yk: f64| mt + (ymax - yk) / (ymax - ymin) * ph;
+    /// y in kN·m-scaled units (N·mm) → pixel.
+    fn syk(&self, yk: f64) -> f64 {
+        self.mt + (self.ymax - yk) / (self.ymax - self.ymin) * self.ph
+    }
+    fn sy(&self, y: f64) -> f64 {
+        self.syk(y * 1e3)
+    }
+    fn ticks(&self, is_x: bool) -> Vec<f64> {
+        let (lo, hi) = if is_x {
+            (self.xmin, self.xmax)
+        } else {
+            (self.ymin, self.ymax)
+        };
+        let step = nice_step((hi - lo) / 6.0);
+        let mut t = (lo / step).ceil() * step;
+        let mut out = Vec::new();
+        while t <= hi {
+            out.push(t);
+            t += step;
+        }
+        out
+    }
+}
+
+/// Render series as an SVG document with axes (f_y in N, τ in N·mm).
+pub fn svg(title: &str, series: &[Series]) -> String {
+    let l = Layout::new(series);
+    let (w, h, ml, mt, pw, ph) = (l.w, l.h, l.ml, l.mt, l.pw, l.ph);
+    let (xmin, xmax, ymin, ymax) = (l.xmin, l.xmax, l.ymin, l.ymax);
+    let sx = |x: f64| l.sx(x);
+    let sy = |y: f64| l.sy(y);
+    let syk = |y: f64| l.syk(y);
     let mut o = String::new();
     let _ = writeln!(
         o,
@@ -181,32 +238,26 @@ pub fn svg(title: &str, series: &[Series]) -> String {
         r##"<rect x="{ml}" y="{mt}" width="{pw}" height="{ph}" fill="none" stroke="#444"/>"##
     );
     // Ticks and grid.
-    for (lo, hi, is_x) in [(xmin, xmax, true), (ymin, ymax, false)] {
-        let step = nice_step((hi - lo) / 6.0);
-        let mut t = (lo / step).ceil() * step;
-        while t <= hi {
-            if is_x {
-                let x = sx(t);
-                let _ = writeln!(
-                    o,
-                    r##"<line x1="{x:.2}" y1="{mt}" x2="{x:.2}" y2="{:.2}" stroke="#ddd"/><text x="{x:.2}" y="{:.2}" text-anchor="middle">{}</text>"##,
-                    mt + ph,
-                    mt + ph + 16.0,
-                    fmt_tick(t)
-                );
-            } else {
-                let y = syk(t);
-                let _ = writeln!(
-                    o,
-                    r##"<line x1="{ml}" y1="{y:.2}" x2="{:.2}" y2="{y:.2}" stroke="#ddd"/><text x="{:.2}" y="{:.2}" text-anchor="end">{}</text>"##,
-                    ml + pw,
-                    ml - 6.0,
-                    y + 4.0,
-                    fmt_tick(t)
-                );
-            }
-            t += step;
-        }
+    for t in l.ticks(true) {
+        let x = sx(t);
+        let _ = writeln!(
+            o,
+            r##"<line x1="{x:.2}" y1="{mt}" x2="{x:.2}" y2="{:.2}" stroke="#ddd"/><text x="{x:.2}" y="{:.2}" text-anchor="middle">{}</text>"##,
+            mt + ph,
+            mt + ph + 16.0,
+            fmt_tick(t)
+        );
+    }
+    for t in l.ticks(false) {
+        let y = syk(t);
+        let _ = writeln!(
+            o,
+            r##"<line x1="{ml}" y1="{y:.2}" x2="{:.2}" y2="{y:.2}" stroke="#ddd"/><text x="{:.2}" y="{:.2}" text-anchor="end">{}</text>"##,
+            ml + pw,
+            ml - 6.0,
+            y + 4.0,
+            fmt_tick(t)
+        );
     }
     // Zero axes.
     if xmin < 0.0 && xmax > 0.0 {
@@ -297,6 +348,115 @@ pub fn svg(title: &str, series: &[Series]) -> String {
     }
     o.push_str("</svg>\n");
     o
+}
+
+/// Render the same plot as a PNG (lines, grid, markers and legend swatches;
+/// **no text**: a PNG would need a bundled font, use the SVG for labels).
+pub fn png(series: &[Series]) -> Result<Vec<u8>, String> {
+    use tiny_skia::{Color, FillRule, Paint, PathBuilder, Pixmap, Stroke, StrokeDash, Transform};
+    let l = Layout::new(series);
+    let mut pm = Pixmap::new(l.w as u32, l.h as u32).ok_or("cannot allocate image")?;
+    pm.fill(Color::WHITE);
+    let colour = |css: &str| {
+        let hex = css.trim_start_matches('#');
+        let v = u32::from_str_radix(hex, 16).unwrap_or(0);
+        Color::from_rgba8((v >> 16) as u8, (v >> 8) as u8, v as u8, 255)
+    };
+    let line = |pm: &mut Pixmap, pts: &[(f64, f64)], css: &str, width: f32, dash: &str| {
+        let mut pb = PathBuilder::new();
+        for (i, (x, y)) in pts.iter().enumerate() {
+            if i == 0 {
+                pb.move_to(*x as f32, *y as f32);
+            } else {
+                pb.line_to(*x as f32, *y as f32);
+            }
+        }
+        let Some(path) = pb.finish() else { return };
+        let mut paint = Paint::default();
+        paint.set_color(colour(css));
+        paint.anti_alias = true;
+        let mut stroke = Stroke {
+            width,
+            ..Stroke::default()
+        };
+        let d: Vec<f32> = dash
+            .split_whitespace()
+            .filter_map(|t| t.parse().ok())
+            .collect();
+        if d.len() >= 2 && d.len().is_multiple_of(2) {
+            stroke.dash = StrokeDash::new(d, 0.0);
+        }
+        pm.stroke_path(&path, &paint, &stroke, Transform::identity(), None);
+    };
+    let (x0, x1, y0, y1) = (l.ml, l.ml + l.pw, l.mt, l.mt + l.ph);
+    for t in l.ticks(true) {
+        line(&mut pm, &[(l.sx(t), y0), (l.sx(t), y1)], "#dddddd", 1.0, "");
+    }
+    for t in l.ticks(false) {
+        line(
+            &mut pm,
+            &[(x0, l.syk(t)), (x1, l.syk(t))],
+            "#dddddd",
+            1.0,
+            "",
+        );
+    }
+    if l.xmin < 0.0 && l.xmax > 0.0 {
+        line(
+            &mut pm,
+            &[(l.sx(0.0), y0), (l.sx(0.0), y1)],
+            "#888888",
+            1.0,
+            "",
+        );
+    }
+    if l.ymin < 0.0 && l.ymax > 0.0 {
+        line(
+            &mut pm,
+            &[(x0, l.syk(0.0)), (x1, l.syk(0.0))],
+            "#888888",
+            1.0,
+            "",
+        );
+    }
+    line(
+        &mut pm,
+        &[(x0, y0), (x1, y0), (x1, y1), (x0, y1), (x0, y0)],
+        "#444444",
+        1.0,
+        "",
+    );
+    let clip = |(x, y): (f64, f64)| (x.clamp(x0, x1), y.clamp(y0, y1));
+    for (i, s) in series.iter().enumerate() {
+        let pts: Vec<(f64, f64)> = s
+            .points
+            .iter()
+            .filter(|p| p[0].is_finite() && p[1].is_finite())
+            .map(|p| clip((l.sx(p[0]), l.sy(p[1]))))
+            .collect();
+        let ly = l.mt + 10.0 + 20.0 * i as f64;
+        let lx = x1 + 12.0;
+        if s.markers {
+            let mut paint = Paint::default();
+            paint.set_color(colour(&s.color));
+            paint.anti_alias = true;
+            for (x, y) in pts.iter().copied().chain([(lx + 12.0, ly)]) {
+                if let Some(c) = PathBuilder::from_circle(x as f32, y as f32, 4.0) {
+                    pm.fill_path(&c, &paint, FillRule::Winding, Transform::identity(), None);
+                }
+            }
+        } else {
+            line(&mut pm, &pts, &s.color, 2.0, &s.dash);
+            line(
+                &mut pm,
+                &[(lx, ly), (lx + 24.0, ly)],
+                &s.color,
+                2.0,
+                &s.dash,
+            );
+        }
+    }
+    pm.encode_png().map_err(|e| e.to_string())
 }
 
 fn nice_step(raw: f64) -> f64 {
