@@ -330,19 +330,27 @@ pub fn validate(t: &Task) -> Result<(), (String, String)> {
         return err("box.mass", format!("must be > 0 kg, got {}", b.mass));
     }
     if !b.size.iter().all(|v| v.is_finite() && *v > 0.0) {
-        return err("box.size", format!("every edge must be > 0 m, got {:?}", b.size));
+        return err(
+            "box.size",
+            format!("every edge must be > 0 m, got {:?}", b.size),
+        );
     }
     if !finite(&b.com_offset) {
         return err("box.com_offset", "must be finite".into());
     }
     if !(b.side_tilt_deg.is_finite() && b.side_tilt_deg.abs() < 45.0) {
-        return err("box.side_tilt_deg", format!("must be within ±45°, got {}", b.side_tilt_deg));
+        return err(
+            "box.side_tilt_deg",
+            format!("must be within ±45°, got {}", b.side_tilt_deg),
+        );
     }
     if !(b.mu.is_finite() && b.mu > 0.0) {
         return err("box.mu", format!("must be > 0, got {}", b.mu));
     }
     match (&t.grasp.box_pose, &t.grasp.joints) {
-        (Some(_), Some(_)) => return err("grasp", "give either box_pose or joints, not both".into()),
+        (Some(_), Some(_)) => {
+            return err("grasp", "give either box_pose or joints, not both".into());
+        }
         (None, None) => return err("grasp", "give box_pose or joints".into()),
         (Some(p), None) if !finite(&p.position) || !finite(&p.rpy_deg) => {
             return err("grasp.box_pose", "must be finite".into());
@@ -350,7 +358,9 @@ pub fn validate(t: &Task) -> Result<(), (String, String)> {
         _ => {}
     }
     match (&t.motion.goal, &t.motion.goal_joints) {
-        (Some(_), Some(_)) => return err("motion", "give either goal or goal_joints, not both".into()),
+        (Some(_), Some(_)) => {
+            return err("motion", "give either goal or goal_joints, not both".into());
+        }
         (None, None) => return err("motion", "give goal or goal_joints".into()),
         _ => {}
     }
@@ -360,10 +370,19 @@ pub fn validate(t: &Task) -> Result<(), (String, String)> {
         }
     }
     if t.motion.goal_joints.is_some() && !t.motion.via.is_empty() {
-        return err("motion.via", "via points need a box-pose goal (motion.goal)".into());
+        return err(
+            "motion.via",
+            "via points need a box-pose goal (motion.goal)".into(),
+        );
     }
     if t.nodes < 3 {
-        return err("nodes", format!("need at least 3 nodes (start, goal and one free), got {}", t.nodes));
+        return err(
+            "nodes",
+            format!(
+                "need at least 3 nodes (start, goal and one free), got {}",
+                t.nodes
+            ),
+        );
     }
     if t.nodes > 1000 {
         return err("nodes", format!("at most 1000, got {}", t.nodes));
@@ -379,13 +398,19 @@ pub fn validate(t: &Task) -> Result<(), (String, String)> {
     }
     let c = &t.constraints;
     if !(c.max_tilt_deg > 0.0 && c.max_tilt_deg < 90.0) {
-        return err("constraints.max_tilt_deg", format!("must be in (0, 90), got {}", c.max_tilt_deg));
+        return err(
+            "constraints.max_tilt_deg",
+            format!("must be in (0, 90), got {}", c.max_tilt_deg),
+        );
     }
     if !(c.tilt_weight.is_finite() && c.tilt_weight >= 0.0) {
         return err("constraints.tilt_weight", "must be >= 0".into());
     }
     if !(c.collision_margin.is_finite() && c.collision_margin >= 0.0) {
-        return err("constraints.collision_margin", format!("must be >= 0 m, got {}", c.collision_margin));
+        return err(
+            "constraints.collision_margin",
+            format!("must be >= 0 m, got {}", c.collision_margin),
+        );
     }
     let f = &t.force;
     if f.steps == 0 {
@@ -395,14 +420,23 @@ pub fn validate(t: &Task) -> Result<(), (String, String)> {
         return err("force.initial", format!("must be > 0 N, got {}", f.initial));
     }
     if !(f.safety_factor.is_finite() && f.safety_factor >= 1.0) {
-        return err("force.safety_factor", format!("must be >= 1, got {}", f.safety_factor));
+        return err(
+            "force.safety_factor",
+            format!("must be >= 1, got {}", f.safety_factor),
+        );
     }
     if !(f.mu_margin.is_finite() && (0.0..1.0).contains(&f.mu_margin)) {
-        return err("force.mu_margin", format!("must be in [0, 1), got {}", f.mu_margin));
+        return err(
+            "force.mu_margin",
+            format!("must be in [0, 1), got {}", f.mu_margin),
+        );
     }
     let tm = &t.timing;
     if !(tm.speed_fraction > 0.0 && tm.speed_fraction <= 1.0) {
-        return err("timing.speed_fraction", format!("must be in (0, 1], got {}", tm.speed_fraction));
+        return err(
+            "timing.speed_fraction",
+            format!("must be in (0, 1], got {}", tm.speed_fraction),
+        );
     }
     if !(tm.min_segment_time.is_finite() && tm.min_segment_time > 0.0) {
         return err("timing.min_segment_time", "must be > 0 s".into());

@@ -8,6 +8,7 @@ use clap::{Parser, Subcommand};
 pub mod calibrate;
 pub mod grip_force;
 pub mod limit_curve;
+pub mod plan;
 pub mod robot;
 pub mod sense;
 pub mod synth;
@@ -25,6 +26,8 @@ pub struct Cli {
 pub enum Command {
     /// Show a robot model: chains, joint limits, pad poses, closest collision pair.
     Robot(robot::Args),
+    /// Plan a task: dual-arm trajectory and grip-force references.
+    Plan(plan::Args),
     /// Draw the limit curve (f_x = 0 slice) of a pad and the control lines.
     LimitCurve(limit_curve::Args),
     /// Required squeeze force for a gripped box, by every method.
@@ -41,6 +44,7 @@ pub enum Command {
 pub fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Robot(a) => robot::run(a),
+        Command::Plan(a) => plan::run(a),
         Command::LimitCurve(a) => limit_curve::run(a),
         Command::GripForce(a) => grip_force::run(a),
         Command::Sense(a) => sense::run(a),

@@ -370,8 +370,18 @@ impl<'a> Collocation<'a> {
             Mode::Rigid | Mode::Grasp => {}
         }
         if let Some([pl, pr]) = self.setup.pad_targets {
-            push3(&mut out.eq, Family::LeftPosition, tl - pl, jacobian.then(|| lin(jl)));
-            push3(&mut out.eq, Family::RightPosition, tr - pr, jacobian.then(|| lin(jr)));
+            push3(
+                &mut out.eq,
+                Family::LeftPosition,
+                tl - pl,
+                jacobian.then(|| lin(jl)),
+            );
+            push3(
+                &mut out.eq,
+                Family::RightPosition,
+                tr - pr,
+                jacobian.then(|| lin(jr)),
+            );
         }
         if let Some((c, scale)) = self.setup.box_centre {
             let v = ((tl + tr) * 0.5 - c) * scale;

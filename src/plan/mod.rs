@@ -2,4 +2,6 @@
 //! holding a box, solved by trust-region SQP on Clarabel.
 
 pub mod collocation;
+pub mod file;
+pub mod planner;
 pub mod sqp;

@@ -1,0 +1,261 @@
+//! The plan file (`plans/NAME.plan.json`, format `padgrip.plan/1`).
+//!
+//! Byte-identical for identical inputs: no timestamps or timings; floats are
+//! written by serde_json's shortest round-trip formatting. The optional
+//! `run` section (wall-clock statistics, only with `padgrip plan
+//! --timings`) is ignored by `padgrip diff`. Documented in
+//! docs/plan-format.md.
+
+use serde::{Deserialize, Serialize};
+
+/// Current format identifier.
+pub const FORMAT: &str = "padgrip.plan/1";
+
+/// Quaternion {x, y, z, w}.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Quat {
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+    pub w: f64,
+}
+
+/// A pose: position (m) and orientation.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Pose {
+    pub position: [f64; 3],
+    pub quaternion: Quat,
+}
+
+impl Pose {
+    pub fn from_isometry(p: &nalgebra::Isometry3<f64>) -> Self {
+        let t = p.translation.vector;
+        let q = p.rotation;
+        Self {
+            position: [t.x, t.y, t.z],
+            quaternion: Quat {
+                x: q.i,
+                y: q.j,
+                z: q.k,
+                w: q.w,
+            },
+        }
+    }
+
+    pub fn to_isometry(&self) -> nalgebra::Isometry3<f64> {
+        let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            self.quaternion.w,
+            self.quaternion.x,
+            self.quaternion.y,
+            self.quaternion.z,
+        ));
+        nalgebra::Isometry3::from_parts(
+            nalgebra::Translation3::new(self.position[0], self.position[1], self.position[2]),
+            q,
+        )
+    }
+}
+
+/// A file the plan was made from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Input {
+    /// As named (task: file name; robot and URDF: as written in the task
+    /// and robot files).
+    pub path: String,
+    pub sha256: String,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Inputs {
+    pub task: Input,
+    pub robot: Input,
+    pub urdf: Input,
+}
+
+/// The box, as planned.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoxInfo {
+    pub mass: f64,
+    pub size: [f64; 3],
+    pub com_offset: [f64; 3],
+    pub side_tilt_deg: f64,
+    pub mu: f64,
+}
+
+/// One node of the trajectory.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Node {
+    /// Time the node is due, s from the start.
+    pub t: f64,
+    /// Joint angles, rad, in the order of `joints`.
+    pub q: Vec<f64>,
+    pub left_pad: Pose,
+    pub right_pad: Pose,
+    /// Box pose (centre between the pads, rotating with the left pad).
+    #[serde(rename = "box")]
+    pub box_: Pose,
+}
+
+/// One segment (node k to k+1).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Segment {
+    pub from: usize,
+    pub to: usize,
+    /// Squeeze-force reference for the whole segment, N (the plan's method,
+    /// with the safety factor and μ margin, never below the initial reference).
+    pub force_reference: f64,
+    /// Largest requirement over the segment by the exact limit surface, N.
+    pub force_exact: f64,
+    /// Largest requirement by the paper's control line, N.
+    pub force_paper: f64,
+    /// Largest grasp-constraint violation between the nodes (straight-line
+    /// interpolation), m or rad as the family's unit.
+    pub grasp_violation: f64,
+    /// Family of that violation.
+    pub grasp_violation_family: String,
+    /// Smallest signed distance of the checked pairs over the segment, m.
+    pub min_distance: f64,
+}
+
+/// Violation of one constraint family: the largest over all nodes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FamilyViolation {
+    pub family: String,
+    pub unit: String,
+    pub max: f64,
+    /// Node (1-based) where it occurs.
+    pub node: usize,
+}
+
+/// Solver report.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SolverReport {
+    /// converged | infeasible | iteration_limit.
+    pub status: String,
+    /// QP solves, summed over the legs.
+    pub iterations: usize,
+    /// Paper cost of the whole trajectory.
+    pub cost: f64,
+    /// Largest single constraint violation at any node.
+    pub max_violation: f64,
+    pub violations: Vec<FamilyViolation>,
+}
+
+/// Wall-clock statistics (optional; ignored by `diff`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Run {
+    pub seconds: f64,
+    pub padgrip_version: String,
+}
+
+/// A plan.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Plan {
+    pub format: String,
+    pub inputs: Inputs,
+    pub robot: String,
+    pub joints: Vec<String>,
+    pub mode: String,
+    pub force_method: String,
+    #[serde(rename = "box")]
+    pub box_: BoxInfo,
+    /// Initial (squeeze) force reference, N.
+    pub initial_force: f64,
+    pub nodes: Vec<Node>,
+    pub segments: Vec<Segment>,
+    pub solver: SolverReport,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub run: Option<Run>,
+}
+
+/// Errors reading a plan file.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    #[error("cannot read {path}: {source}")]
+    Io {
+        path: std::path::PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: not a plan file: {message}")]
+    Parse {
+        path: std::path::PathBuf,
+        message: String,
+    },
+    #[error("{path}: unknown plan format `{found}` (this padgrip reads `{FORMAT}`)")]
+    Version {
+        path: std::path::PathBuf,
+        found: String,
+    },
+    #[error("{path}: {message}")]
+    Invalid {
+        path: std::path::PathBuf,
+        message: String,
+    },
+}
+
+impl Plan {
+    /// Pretty JSON with a trailing newline (the file's exact bytes).
+    pub fn to_json(&self) -> String {
+        let mut s = serde_json::to_string_pretty(self).expect("plans serialise");
+        s.push('\n');
+        s
+    }
+
+    /// Read a plan, checking the format version and the node dimensions.
+    pub fn load(path: &std::path::Path) -> Result<Self, Error> {
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let value: serde_json::Value = serde_json::from_str(&text).map_err(|e| Error::Parse {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        let format = value.get("format").and_then(|f| f.as_str()).unwrap_or("");
+        if format != FORMAT {
+            return Err(Error::Version {
+                path: path.to_path_buf(),
+                found: format.to_string(),
+            });
+        }
+        let plan: Plan = serde_json::from_value(value).map_err(|e| Error::Parse {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        for (k, n) in plan.nodes.iter().enumerate() {
+            if n.q.len() != plan.joints.len() {
+                return Err(Error::Invalid {
+                    path: path.to_path_buf(),
+                    message: format!(
+                        "node {} has {} joint values, the plan has {} joints",
+                        k + 1,
+                        n.q.len(),
+                        plan.joints.len()
+                    ),
+                });
+            }
+        }
+        if plan.nodes.len() >= 2 && plan.segments.len() != plan.nodes.len() - 1 {
+            return Err(Error::Invalid {
+                path: path.to_path_buf(),
+                message: format!(
+                    "{} nodes but {} segments",
+                    plan.nodes.len(),
+                    plan.segments.len()
+                ),
+            });
+        }
+        Ok(plan)
+    }
+}

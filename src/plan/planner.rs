@@ -1,0 +1,607 @@
+//! From a task to a plan: inverse kinematics of the start and of every
+//! waypoint, direct collocation leg by leg, exact collision and
+//! between-node checks, per-segment grip-force references, time
+//! parameterisation.
+
+use nalgebra::{Isometry3, Rotation3, Translation3, UnitQuaternion, Vector2, Vector3};
+
+use super::collocation::{Collocation, Family, Grasp, Mode, Setup};
+use super::file::{self, BoxInfo, FamilyViolation, Input, Inputs, Plan, Pose, SolverReport};
+use super::sqp::{self, Constraints, IterationInfo, Status};
+use crate::contact::grasp::{GRAVITY, GraspInput, GraspSettings, PadContact, requirement};
+use crate::robot::{Robot, Side};
+use crate::task::{ForceMethod, LoadedTask, Task};
+
+/// Why planning could not start or finish.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// Bad input (exit 2).
+    #[error("{0}")]
+    Input(String),
+    /// A pose the robot cannot reach (exit 1).
+    #[error("{0}")]
+    Unreachable(String),
+    /// The optimisation failed: infeasible, iteration limit, or a collision
+    /// found by the exact check (exit 1). The report says where.
+    #[error("{0}")]
+    Failed(String),
+}
+
+/// Progress events for the CLI.
+pub enum Event<'a> {
+    Stage(&'a str),
+    Iteration(&'a IterationInfo),
+}
+
+/// Settings of the planner run that are not part of the task.
+#[derive(Debug, Clone, Default)]
+pub struct Options {
+    /// Record wall-clock statistics in the plan's `run` section.
+    pub timings: bool,
+}
+
+const IK_TOL: f64 = 1e-8;
+
+fn rpy_deg(r: [f64; 3]) -> Rotation3<f64> {
+    Rotation3::from_euler_angles(r[0].to_radians(), r[1].to_radians(), r[2].to_radians())
+}
+
+fn vec3(v: [f64; 3]) -> Vector3<f64> {
+    Vector3::new(v[0], v[1], v[2])
+}
+
+/// Pad targets and normals for a box pose: left pad on the box's +y face,
+/// right on −y, at mid-height; normals into the box, tilted by the side tilt.
+pub fn pad_targets(
+    task: &Task,
+    centre: &Vector3<f64>,
+    rot: &Rotation3<f64>,
+) -> ([Vector3<f64>; 2], [Vector3<f64>; 2]) {
+    let w = task.box_.size[1] * 0.5;
+    let t = task.box_.side_tilt_deg.to_radians();
+    let pl = centre + rot * Vector3::new(0.0, w, 0.0);
+    let pr = centre + rot * Vector3::new(0.0, -w, 0.0);
+    let nl = rot * Vector3::new(0.0, -t.cos(), -t.sin());
+    let nr = rot * Vector3::new(0.0, t.cos(), -t.sin());
+    ([pl, pr], [nl, nr])
+}
+
+fn joints_from_map(
+    robot: &Robot,
+    map: &std::collections::BTreeMap<String, f64>,
+    field: &str,
+) -> Result<Vec<f64>, Error> {
+    let mut q = vec![f64::NAN; robot.dof()];
+    for (name, &v) in map {
+        let i = robot.q_index(name).ok_or_else(|| {
+            Error::Input(format!(
+                "{field}: unknown joint `{name}` (joints: {})",
+                robot.joint_names().join(", ")
+            ))
+        })?;
+        if !v.is_finite() {
+            return Err(Error::Input(format!("{field}.{name}: must be finite")));
+        }
+        q[i] = v;
+    }
+    if let Some(i) = q.iter().position(|v| v.is_nan()) {
+        return Err(Error::Input(format!(
+            "{field}: joint `{}` missing",
+            robot.joint_names()[i]
+        )));
+    }
+    if !robot.within_limits(&q, 1e-9) {
+        let i = (0..q.len())
+            .find(|&i| q[i] < robot.lower[i] - 1e-9 || q[i] > robot.upper[i] + 1e-9)
+            .unwrap();
+        return Err(Error::Unreachable(format!(
+            "{field}: {} = {} rad is outside its limits [{}, {}]",
+            robot.joint_names()[i],
+            q[i],
+            robot.lower[i],
+            robot.upper[i]
+        )));
+    }
+    Ok(q)
+}
+
+/// A one-node problem (inverse kinematics) in the collocation machinery:
+/// three nodes with q_init = q_goal = q_ref, so the cost is ‖q − q_ref‖²
+/// (Q_q = 1, Q_u = 0) and only the middle node is free.
+fn ik_setup(task: &Task, robot: &Robot, q_ref: &[f64], mode: Mode, grasp: Grasp) -> Setup {
+    let dof = robot.dof();
+    Setup {
+        nodes: 3,
+        q_init: q_ref.to_vec(),
+        q_goal: q_ref.to_vec(),
+        weight_q: vec![1.0; dof],
+        weight_u: vec![0.0; dof],
+        rest_smoothing: false,
+        mode,
+        grasp,
+        max_tilt: task.constraints.max_tilt_deg.to_radians(),
+        tilt_weight: 0.0,
+        collision_margin: task
+            .constraints
+            .collision
+            .then_some(task.constraints.collision_margin),
+        collision_activation: 0.03,
+        pad_targets: None,
+        box_centre: None,
+    }
+}
+
+fn worst(violations: &[(sqp::Tag, f64)]) -> Option<(Family, usize, f64)> {
+    violations
+        .iter()
+        .filter(|v| v.1 > 0.0)
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(t, v)| (Family::from_u16(t.family).unwrap(), t.node as usize, *v))
+}
+
+fn solve_ik(setup: Setup, robot: &Robot, settings: &sqp::Settings) -> (Vec<f64>, sqp::Outcome) {
+    let mut p = Collocation::new(robot, setup);
+    let x0 = p.setup.q_init.clone();
+    let out = sqp::solve(&mut p, &x0, settings, |_| {});
+    (out.x.clone(), out)
+}
+
+/// Per-family worst violation over all nodes, from a constraint evaluation.
+fn family_violations(violations: &[(sqp::Tag, f64)], scale_box: f64) -> Vec<FamilyViolation> {
+    let mut out: Vec<FamilyViolation> = Vec::new();
+    for f in Family::ALL {
+        let mut best: Option<(f64, usize)> = None;
+        for (t, v) in violations {
+            if t.family == f as u16 {
+                let v = if f == Family::BoxPosition {
+                    v / scale_box
+                } else {
+                    *v
+                };
+                if best.is_none_or(|b| v > b.0) {
+                    best = Some((v, t.node as usize + 1));
+                }
+            }
+        }
+        if let Some((max, node)) = best {
+            out.push(FamilyViolation {
+                family: f.name().to_string(),
+                unit: f.unit().to_string(),
+                max,
+                node,
+            });
+        }
+    }
+    out
+}
+
+/// Plan a loaded task on its robot.
+pub fn plan(
+    task_file: &LoadedTask,
+    robot: &Robot,
+    options: &Options,
+    mut progress: impl FnMut(Event<'_>),
+) -> Result<Plan, Error> {
+    let started = std::time::Instant::now();
+    let task = &task_file.task;
+    let dof = robot.dof();
+    let settings = &task.solver;
+    let weight_q = task.weights.q.expand(dof).ok_or_else(|| {
+        Error::Input(format!(
+            "weights.q: give one value or {dof} (one per joint)"
+        ))
+    })?;
+    let weight_u = task.weights.u.expand(dof).ok_or_else(|| {
+        Error::Input(format!(
+            "weights.u: give one value or {dof} (one per joint)"
+        ))
+    })?;
+
+    // Start.
+    progress(Event::Stage("start configuration"));
+    let (q_start, box_rot0) = if let Some(map) = &task.grasp.joints {
+        (joints_from_map(robot, map, "grasp.joints")?, None)
+    } else {
+        let pose = task.grasp.box_pose.as_ref().expect("validated");
+        let rot = rpy_deg(pose.rpy_deg);
+        let centre = vec3(pose.position);
+        let (pads, normals) = pad_targets(task, &centre, &rot);
+        let mut grasp = Grasp::at(robot, &robot.home);
+        grasp.normal_left = normals[0];
+        grasp.normal_right = normals[1];
+        let mut setup = ik_setup(task, robot, &robot.home, Mode::Grasp, grasp);
+        setup.pad_targets = Some(pads);
+        let (q, out) = solve_ik(setup, robot, settings);
+        if out.status != Status::Converged || out.max_violation > IK_TOL {
+            let (f, _, v) =
+                worst(&out.violations).unwrap_or((Family::LeftPosition, 1, out.max_violation));
+            return Err(Error::Unreachable(format!(
+                "grasp.box_pose: the start grasp is unreachable: {} residual {:.3e} {} (box at [{:.3}, {:.3}, {:.3}] m)",
+                f.name(),
+                v,
+                f.unit(),
+                centre.x,
+                centre.y,
+                centre.z
+            )));
+        }
+        (q, Some(rot))
+    };
+
+    // Grasp references at the start, with overrides.
+    let mut grasp = Grasp::at(robot, &q_start);
+    if let Some(t) = task.constraints.relative_translation {
+        grasp.relative_translation = vec3(t);
+    }
+    if let Some(n) = &task.constraints.normals {
+        grasp.normal_left = vec3(n.left).normalize();
+        grasp.normal_right = vec3(n.right).normalize();
+    }
+    let mode = task.constraints.mode;
+    let mut ws = robot.workspace();
+    robot.fk(&q_start, &mut ws).expect("dimension");
+    let centre0 = (robot.pad_pose(&ws, Side::Left).translation.vector
+        + robot.pad_pose(&ws, Side::Right).translation.vector)
+        * 0.5;
+    let rot_l0 = robot.pad_pose(&ws, Side::Left).rotation;
+    let box_rot0 = box_rot0
+        .map(|r| UnitQuaternion::from_rotation_matrix(&r))
+        .unwrap_or_else(UnitQuaternion::identity);
+
+    // Waypoints.
+    let mut goals: Vec<(String, Option<Vector3<f64>>, Option<Vec<f64>>)> = Vec::new();
+    for (i, v) in task.motion.via.iter().enumerate() {
+        goals.push((
+            format!("motion.via[{i}]"),
+            Some(centre0 + vec3(v.translation)),
+            None,
+        ));
+    }
+    if let Some(g) = &task.motion.goal {
+        goals.push((
+            "motion.goal".into(),
+            Some(centre0 + vec3(g.translation)),
+            None,
+        ));
+    } else if let Some(map) = &task.motion.goal_joints {
+        goals.push((
+            "motion.goal_joints".into(),
+            None,
+            Some(joints_from_map(robot, map, "motion.goal_joints")?),
+        ));
+    }
+
+    let base_setup = |q_init: Vec<f64>, q_goal: Vec<f64>| Setup {
+        nodes: task.nodes,
+        q_init,
+        q_goal,
+        weight_q: weight_q.clone(),
+        weight_u: weight_u.clone(),
+        rest_smoothing: task.constraints.rest_smoothing,
+        mode,
+        grasp: grasp.clone(),
+        max_tilt: task.constraints.max_tilt_deg.to_radians(),
+        tilt_weight: task.constraints.tilt_weight,
+        collision_margin: task
+            .constraints
+            .collision
+            .then_some(task.constraints.collision_margin),
+        collision_activation: 0.03,
+        pad_targets: None,
+        box_centre: None,
+    };
+
+    let mut all_nodes: Vec<Vec<f64>> = vec![q_start.clone()];
+    let mut violations_all: Vec<(sqp::Tag, f64)> = Vec::new();
+    let mut iterations = 0usize;
+    let mut total_cost = 0.0;
+    let mut q_prev = q_start.clone();
+    for (leg, (name, centre, joints)) in goals.iter().enumerate() {
+        progress(Event::Stage(&format!(
+            "leg {} of {}: inverse kinematics of {name}",
+            leg + 1,
+            goals.len()
+        )));
+        let q_goal = match (centre, joints) {
+            (_, Some(q)) => q.clone(),
+            (Some(c), None) if mode == Mode::Exact => {
+                // The paper's constraint set leaves ~1 DOF: find the closest
+                // box position it reaches (box-centre rows scaled by 0.01 so
+                // the ℓ1 merit gives way on them first), and fail precisely
+                // when that is not the requested one.
+                let scale = 0.01;
+                let mut setup = ik_setup(task, robot, &q_prev, Mode::Exact, grasp.clone());
+                setup.box_centre = Some((*c, scale));
+                let mut s = settings.clone();
+                s.max_penalty = s.max_penalty.min(1e4);
+                let (q, out) = solve_ik(setup, robot, &s);
+                iterations += out.iterations;
+                robot.fk(&q, &mut ws).expect("dimension");
+                let reached = (robot.pad_pose(&ws, Side::Left).translation.vector
+                    + robot.pad_pose(&ws, Side::Right).translation.vector)
+                    * 0.5;
+                let miss = (reached - c).norm();
+                let chain = out
+                    .violations
+                    .iter()
+                    .filter(|(t, _)| t.family != Family::BoxPosition as u16)
+                    .fold(0.0f64, |m, v| m.max(v.1));
+                if miss > 1e-6 || chain > IK_TOL {
+                    let goal_node = all_nodes.len() + task.nodes - 1;
+                    return Err(Error::Failed(format!(
+                        "{name}: infeasible in exact mode: box_position at node {goal_node} (the goal of leg {}) misses by {:.1} mm\n  \
+                         the exact constraint set (T_L − T_R, R_L and R_R fixed: 9 rows on {dof} joints) reaches at best box centre \
+                         [{:.4}, {:.4}, {:.4}] m for the requested [{:.4}, {:.4}, {:.4}] m (closed-chain residual there {chain:.1e})\n  \
+                         use mode `rigid` or `normal` (docs/planner.md)",
+                        leg + 1,
+                        miss * 1e3,
+                        reached.x,
+                        reached.y,
+                        reached.z,
+                        c.x,
+                        c.y,
+                        c.z
+                    )));
+                }
+                q
+            }
+            (Some(c), None) => {
+                let mut setup = ik_setup(task, robot, &q_prev, mode, grasp.clone());
+                setup.box_centre = Some((*c, 1.0));
+                let (q, out) = solve_ik(setup, robot, settings);
+                iterations += out.iterations;
+                if out.status != Status::Converged || out.max_violation > IK_TOL {
+                    let (f, _, v) = worst(&out.violations).unwrap_or((
+                        Family::BoxPosition,
+                        1,
+                        out.max_violation,
+                    ));
+                    return Err(Error::Unreachable(format!(
+                        "{name}: box centre [{:.3}, {:.3}, {:.3}] m is unreachable in {} mode: {} residual {:.3e} {}",
+                        c.x,
+                        c.y,
+                        c.z,
+                        mode.name(),
+                        f.name(),
+                        v,
+                        f.unit()
+                    )));
+                }
+                q
+            }
+            (None, None) => unreachable!(),
+        };
+        progress(Event::Stage(&format!(
+            "leg {} of {}: collocation, N = {}",
+            leg + 1,
+            goals.len(),
+            task.nodes
+        )));
+        let mut problem = Collocation::new(robot, base_setup(q_prev.clone(), q_goal.clone()));
+        let x0 = problem.interpolation();
+        let out = sqp::solve(&mut problem, &x0, settings, |i| {
+            progress(Event::Iteration(i))
+        });
+        iterations += out.iterations;
+        if out.status != Status::Converged {
+            let mut msg = format!(
+                "{name}: collocation {} after {} QPs",
+                match out.status {
+                    Status::Infeasible => "infeasible",
+                    Status::IterationLimit => "hit the iteration limit",
+                    Status::Converged => unreachable!(),
+                },
+                out.iterations
+            );
+            let fam = family_violations(&out.violations, 1.0);
+            for f in fam.iter().filter(|f| f.max > settings.constraint_tol) {
+                msg.push_str(&format!(
+                    "\n  {} violated by {:.3e} {} (worst at node {} of {})",
+                    f.family, f.max, f.unit, f.node, task.nodes
+                ));
+            }
+            return Err(Error::Failed(msg));
+        }
+        total_cost += out.cost;
+        let nodes = problem.nodes_from(&out.x);
+        violations_all.extend(out.violations.iter().map(|(t, v)| {
+            (
+                sqp::Tag {
+                    family: t.family,
+                    node: t.node + (all_nodes.len() as u32 - 1),
+                },
+                *v,
+            )
+        }));
+        all_nodes.extend(nodes.into_iter().skip(1));
+        q_prev = q_goal;
+    }
+
+    // Exact checks at every node and between nodes.
+    progress(Event::Stage("exact collision and between-node checks"));
+    let steps = task.force.steps.max(1);
+    let checker_setup = base_setup(q_start.clone(), q_prev.clone());
+    let mut checker = Collocation::new(
+        robot,
+        Setup {
+            collision_margin: None,
+            ..checker_setup
+        },
+    );
+    let mut dists = Vec::new();
+    let mut segments = Vec::new();
+    let mu_eff_settings = GraspSettings {
+        mu: task.box_.mu,
+        radius: robot.pad.radius,
+        safety_factor: task.force.safety_factor,
+        mu_margin: task.force.mu_margin,
+        max_misalignment_deg: 2.0 * task.box_.side_tilt_deg.abs()
+            + 2.0 * task.constraints.max_tilt_deg
+            + 10.0,
+        ..GraspSettings::default()
+    };
+    let com_local = vec3(task.box_.com_offset);
+    let mut times = vec![0.0];
+    for k in 0..all_nodes.len() - 1 {
+        let (a, b) = (&all_nodes[k], &all_nodes[k + 1]);
+        let mut min_d = f64::INFINITY;
+        let mut worst_v = 0.0f64;
+        let mut worst_f = String::new();
+        let mut req_exact = 0.0f64;
+        let mut req_paper = 0.0f64;
+        for s in 0..=steps {
+            let t = s as f64 / steps as f64;
+            let q: Vec<f64> = a.iter().zip(b).map(|(x, y)| x + (y - x) * t).collect();
+            robot.fk(&q, &mut ws).expect("dimension");
+            if task.constraints.collision {
+                robot.distances(&ws, &mut dists);
+                for d in &dists {
+                    min_d = min_d.min(d.distance);
+                }
+            }
+            let mut c = Constraints::default();
+            checker.node_rows(&q, 1, 0, false, &mut c);
+            for (tag, v) in c.violations() {
+                if v > worst_v {
+                    worst_v = v;
+                    worst_f = Family::from_u16(tag.family).unwrap().name().to_string();
+                }
+            }
+            // Force requirement at this configuration (CoP centred).
+            let pl = robot.pad_pose(&ws, Side::Left);
+            let pr = robot.pad_pose(&ws, Side::Right);
+            let box_pose = box_pose_at(&pl, &pr, &rot_l0, &box_rot0);
+            let com = box_pose * nalgebra::Point3::from(com_local);
+            let input = GraspInput {
+                mass: task.box_.mass,
+                com: com.coords,
+                gravity: GRAVITY,
+                pads: [
+                    PadContact {
+                        pose: pl,
+                        cop: Vector2::zeros(),
+                    },
+                    PadContact {
+                        pose: pr,
+                        cop: Vector2::zeros(),
+                    },
+                ],
+            };
+            let r = requirement(&input, &mu_eff_settings).map_err(|e| {
+                Error::Failed(format!("segment {}: grip-force requirement: {e}", k + 1))
+            })?;
+            req_exact = req_exact.max(r.squeeze.exact);
+            req_paper = req_paper.max(r.squeeze.cop_line.unwrap_or(r.squeeze.uniform_line));
+        }
+        if min_d < 0.0 {
+            return Err(Error::Failed(format!(
+                "exact collision check: the checked pairs penetrate by {:.1} mm between nodes {} and {}",
+                -min_d * 1e3,
+                k + 1,
+                k + 2
+            )));
+        }
+        let method_req = match task.force.method {
+            ForceMethod::Exact => req_exact,
+            ForceMethod::Paper => req_paper,
+        };
+        segments.push(file::Segment {
+            from: k,
+            to: k + 1,
+            force_reference: method_req.max(task.force.initial),
+            force_exact: req_exact,
+            force_paper: req_paper,
+            grasp_violation: worst_v,
+            grasp_violation_family: worst_f,
+            min_distance: if min_d.is_finite() { min_d } else { -1.0 },
+        });
+        // Time: the slowest joint at the speed fraction.
+        let dt = (0..dof)
+            .map(|j| (b[j] - a[j]).abs() / (task.timing.speed_fraction * robot.velocity[j]))
+            .fold(task.timing.min_segment_time, f64::max);
+        times.push(times[k] + dt);
+    }
+
+    let nodes = all_nodes
+        .iter()
+        .zip(&times)
+        .map(|(q, &t)| {
+            robot.fk(q, &mut ws).expect("dimension");
+            let pl = robot.pad_pose(&ws, Side::Left);
+            let pr = robot.pad_pose(&ws, Side::Right);
+            file::Node {
+                t,
+                q: q.clone(),
+                left_pad: Pose::from_isometry(&pl),
+                right_pad: Pose::from_isometry(&pr),
+                box_: Pose::from_isometry(&box_pose_at(&pl, &pr, &rot_l0, &box_rot0)),
+            }
+        })
+        .collect();
+    let violations = family_violations(&violations_all, 1.0);
+    let max_violation = violations_all.iter().fold(0.0f64, |m, v| m.max(v.1));
+    let name_of = |p: &std::path::Path| {
+        p.file_name()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    };
+    Ok(Plan {
+        format: file::FORMAT.to_string(),
+        inputs: Inputs {
+            task: Input {
+                path: name_of(&task_file.path),
+                sha256: task_file.digest.clone(),
+            },
+            robot: Input {
+                path: task.robot.clone(),
+                sha256: robot.config_digest.clone(),
+            },
+            urdf: Input {
+                path: robot.config.urdf.clone(),
+                sha256: robot.urdf_digest.clone(),
+            },
+        },
+        robot: robot.tree.name.clone(),
+        joints: robot.joint_names().iter().map(|s| s.to_string()).collect(),
+        mode: mode.name().to_string(),
+        force_method: match task.force.method {
+            ForceMethod::Exact => "exact",
+            ForceMethod::Paper => "paper",
+        }
+        .to_string(),
+        box_: BoxInfo {
+            mass: task.box_.mass,
+            size: task.box_.size,
+            com_offset: task.box_.com_offset,
+            side_tilt_deg: task.box_.side_tilt_deg,
+            mu: task.box_.mu,
+        },
+        initial_force: task.force.initial,
+        nodes,
+        segments,
+        solver: SolverReport {
+            status: "converged".into(),
+            iterations,
+            cost: total_cost,
+            max_violation,
+            violations,
+        },
+        run: options.timings.then(|| file::Run {
+            seconds: started.elapsed().as_secs_f64(),
+            padgrip_version: env!("CARGO_PKG_VERSION").to_string(),
+        }),
+    })
+}
+
+/// The box pose at a configuration: centred between the pads, rotating with
+/// the left pad from its start orientation.
+fn box_pose_at(
+    pl: &Isometry3<f64>,
+    pr: &Isometry3<f64>,
+    rot_l0: &UnitQuaternion<f64>,
+    box_rot0: &UnitQuaternion<f64>,
+) -> Isometry3<f64> {
+    let c = (pl.translation.vector + pr.translation.vector) * 0.5;
+    let r = pl.rotation * rot_l0.inverse() * box_rot0;
+    Isometry3::from_parts(Translation3::from(c), r)
+}
