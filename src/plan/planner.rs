@@ -42,6 +42,9 @@ pub struct Options {
 
 const IK_TOL: f64 = 1e-8;
 
+/// A leg's end: (field name, box centre target, or joint angles).
+type Waypoint = (String, Option<Vector3<f64>>, Option<Vec<f64>>);
+
 fn rpy_deg(r: [f64; 3]) -> Rotation3<f64> {
     Rotation3::from_euler_angles(r[0].to_radians(), r[1].to_radians(), r[2].to_radians())
 }
@@ -249,7 +252,7 @@ pub fn plan(
         .unwrap_or_else(UnitQuaternion::identity);
 
     // Waypoints.
-    let mut goals: Vec<(String, Option<Vector3<f64>>, Option<Vec<f64>>)> = Vec::new();
+    let mut goals: Vec<Waypoint> = Vec::new();
     for (i, v) in task.motion.via.iter().enumerate() {
         goals.push((
             format!("motion.via[{i}]"),
