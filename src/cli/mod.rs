@@ -6,6 +6,7 @@ use std::fmt;
 use clap::{Parser, Subcommand};
 
 pub mod calibrate;
+pub mod diff;
 pub mod grip_force;
 pub mod limit_curve;
 pub mod plan;
@@ -28,6 +29,8 @@ pub enum Command {
     Robot(robot::Args),
     /// Plan a task: dual-arm trajectory and grip-force references.
     Plan(plan::Args),
+    /// Compare two plans (exit 1 when they differ beyond tolerance).
+    Diff(diff::Args),
     /// Draw the limit curve (f_x = 0 slice) of a pad and the control lines.
     LimitCurve(limit_curve::Args),
     /// Required squeeze force for a gripped box, by every method.
@@ -45,6 +48,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Robot(a) => robot::run(a),
         Command::Plan(a) => plan::run(a),
+        Command::Diff(a) => diff::run(a),
         Command::LimitCurve(a) => limit_curve::run(a),
         Command::GripForce(a) => grip_force::run(a),
         Command::Sense(a) => sense::run(a),

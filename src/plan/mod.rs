@@ -2,6 +2,7 @@
 //! holding a box, solved by trust-region SQP on Clarabel.
 
 pub mod collocation;
+pub mod diff;
 pub mod file;
 pub mod planner;
 pub mod sqp;
