@@ -43,7 +43,26 @@ fn limit_curve_shows_the_paper_line_leaving_the_curve() {
         .lines()
         .find(|l| l.contains("paper CoP line A_n-B_n"))
         .unwrap();
-    assert!(line.ends_with("OUTSIDE"), "{line}");
+    // B_n end outside by B_n/C_I = 1.42; the force end is A_n, on the curve.
+    assert!(line.contains("OUTSIDE"), "{line}");
+    assert!(
+        line.contains(": 1.423 ") && line.ends_with(" 1.000"),
+        "{line}"
+    );
+    let mirrored = text
+        .lines()
+        .find(|l| l.contains("paper CoP line, mirrored"))
+        .unwrap();
+    // Opposed moment: outside along the whole line, f_n*/f_n > 1 everywhere.
+    let prof: Vec<f64> = mirrored
+        .rsplit(": ")
+        .next()
+        .unwrap()
+        .split_whitespace()
+        .map(|x| x.parse().unwrap())
+        .collect();
+    assert_eq!(prof.len(), 5);
+    assert!(prof.iter().all(|&r| r > 1.2), "{mirrored}");
     let c = std::fs::read_to_string(&csv).unwrap();
     assert!(c.starts_with("series,f_y_n,tau_nm\n"));
     let exact: Vec<(f64, f64)> = c

@@ -311,12 +311,21 @@ pub fn run(args: Args) -> Result<(), CliError> {
         }
         let (v, p) =
             plot::worst_on_segment(&field, mu, f_n, *a, *b, 200, &settings).map_err(bad)?;
+        let profile: Vec<String> = (0..=4)
+            .map(|k| {
+                let t = k as f64 / 4.0;
+                let q = [b[0] + t * (a[0] - b[0]), b[1] + t * (a[1] - b[1])];
+                plot::outside_ratio(&field, mu, f_n, q, &settings).map(|r| format!("{r:.3}"))
+            })
+            .collect::<Result<_, _>>()
+            .map_err(bad)?;
         let _ = writeln!(
             out,
-            "  {name:<40} {v:.4} at ({:.4} N, {:.4} N·mm) {}",
+            "  {name:<40} {v:.4} at ({:.4} N, {:.4} N·mm) {}; along it (moment end → force end): {}",
             p[0],
             nmm(p[1]),
-            verdict(v)
+            verdict(v),
+            profile.join(" ")
         );
     }
     if methods.contains(&Method::Exact) {
