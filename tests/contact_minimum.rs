@@ -109,6 +109,33 @@ fn uniform_closed_form_limits() {
 }
 
 #[test]
+fn point_contacts() {
+    // One point force at (0.01, 0): friction f_y = 1 needs τ = x f_y = 0.01
+    // exactly (then f_n = 1/μ); any other moment, or pure torsion, cannot be
+    // carried at all.
+    let one = PressureField::sampled(R, vec![Vector2::new(0.01, 0.0)], vec![1.0]).unwrap();
+    let m = min_normal_force(&one, &Wrench::new(0.0, 1.0, 0.01), MU, None).unwrap();
+    assert!((m.f_n - 1.0 / MU).abs() < 1e-12);
+    for w in [Wrench::new(0.0, 0.0, 0.01), Wrench::new(0.0, 1.0, 0.0)] {
+        let m = min_normal_force(&one, &w, MU, None).unwrap();
+        assert!(m.f_n.is_infinite(), "{w:?}: {}", m.f_n);
+    }
+    // Two equal points at (±0.01, 0): (f_y, τ) = (1, 0.01) must come from the
+    // +x point alone (f₁ + f₂ = 1, 0.01 (f₁ − f₂) = 0.01), which carries
+    // μ f_n / 2: f_n = 2/μ. Pure torsion τ = 0.01 (f₁ = −f₂ = 1/2): f_n = 1/μ.
+    let two = PressureField::sampled(
+        R,
+        vec![Vector2::new(0.01, 0.0), Vector2::new(-0.01, 0.0)],
+        vec![1.0, 1.0],
+    )
+    .unwrap();
+    let m = min_normal_force(&two, &Wrench::new(0.0, 1.0, 0.01), MU, None).unwrap();
+    assert!((m.f_n - 2.0 / MU).abs() < 1e-9, "{}", m.f_n);
+    let m = min_normal_force(&two, &Wrench::new(0.0, 0.0, 0.01), MU, None).unwrap();
+    assert!((m.f_n - 1.0 / MU).abs() < 1e-9, "{}", m.f_n);
+}
+
+#[test]
 fn warm_start_gives_the_same_answer() {
     for (f, w) in cases() {
         let cold = min_normal_force(&f, &w, MU, None).unwrap();

@@ -179,7 +179,10 @@ pub fn min_normal_force_with(
             break;
         }
     }
-    let f_n = if ev.h > 0.0 {
+    // A degenerate field (e.g. a single point force) can have h → 0 on the
+    // plane: no normal force transmits w. h ≥ c |ζ| with c of order 1 for
+    // any field with area, so 1e-9 is far below every physical case.
+    let f_n = if ev.h > 1e-9 * zeta.norm() {
         1.0 / (mu * ev.h)
     } else {
         f64::INFINITY
