@@ -157,7 +157,7 @@ fn f_n_star_is_resolution_independent() {
             gauss_points: 30,
             max_panel: 0.05,
             first_panel: 0.25,
-            far_ratio: 100.0,
+            far_ratio: 20.0,
             far_points: 30,
         },
         ..MinSettings::default()

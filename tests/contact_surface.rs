@@ -20,7 +20,7 @@ fn fine() -> QuadSettings {
         gauss_points: 30,
         max_panel: 0.05,
         first_panel: 0.25,
-        far_ratio: 100.0,
+        far_ratio: 20.0,
         far_points: 30,
     }
 }
@@ -158,9 +158,11 @@ fn b_n_from_numerical_a_n_and_d_i() {
 /// rim, outside, far.
 fn cors() -> Vec<Vector2<f64>> {
     let mut v = vec![Vector2::zeros()];
-    for (k, rho) in [0.3, 0.9, 0.999, 1.0, 1.001, 1.2, 3.0, 30.0, 500.0]
-        .iter()
-        .enumerate()
+    for (k, rho) in [
+        0.3, 0.9, 0.999, 1.0, 1.001, 1.2, 3.0, 19.0, 21.0, 500.0, 1e6,
+    ]
+    .iter()
+    .enumerate()
     {
         let a = 0.7 + 1.9 * k as f64;
         v.push(Vector2::new(a.cos(), a.sin()) * (rho * R));
@@ -175,6 +177,7 @@ fn fields() -> Vec<PressureField> {
         PressureField::linear(R, Vector2::new(-0.1 * R, 0.17 * R)).unwrap(),
         PressureField::clipped(R, Vector2::new(0.2 * R, -0.5 * R)).unwrap(),
         PressureField::clipped(R, Vector2::new(0.9 * R, 0.0)).unwrap(),
+        PressureField::clipped(R, Vector2::new(0.0, -0.26 * R)).unwrap(),
     ]
 }
 

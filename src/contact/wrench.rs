@@ -13,7 +13,7 @@
 //! direction field's singularity at the CoR never appears. Only the boundary
 //! integral is numerical: Gauss–Legendre panels, geometrically graded
 //! (ratio 2) toward the boundary point nearest the CoR, whose distance sets
-//! the smallest panel. Far CoRs and pure translations (where the fan would
+//! the smallest panel. Far CoRs (> 20 R) and pure translations (where the fan would
 //! cancel badly) use a fixed tensor Gauss rule over the region instead, on
 //! which `|v|` is smooth.
 
@@ -36,9 +36,10 @@ pub struct QuadSettings {
     /// (default 1.0).
     pub first_panel: f64,
     /// CoRs farther than `far_ratio·R` from the pad centre use the fixed
-    /// region rule (default 100).
+    /// region rule (default 20: beyond it the fan's cancellation would cost
+    /// more than 1e-12).
     pub far_ratio: f64,
-    /// Resolution n of the fixed region rule (default 8, 2..=40; see
+    /// Resolution n of the fixed region rule (default 12, 2..=40; see
     /// `region_rule`: n/2 × n points on the disk, 2n × n on a segment).
     pub far_points: usize,
 }
@@ -49,8 +50,8 @@ impl Default for QuadSettings {
             gauss_points: 10,
             max_panel: PI / 4.0,
             first_panel: 1.0,
-            far_ratio: 100.0,
-            far_points: 8,
+            far_ratio: 20.0,
+            far_points: 12,
         }
     }
 }
