@@ -155,10 +155,19 @@ fn synthetic_session_accuracy() {
 }
 
 #[test]
-#[ignore = "issue 5 CoP targets not met by the paper's 3-term correction on this model: measured 2.0 mm in-sample, 3.9 mm held out (see docs/calibration.md)"]
 fn synthetic_session_meets_issue_targets() {
-    let s = generate(&PadGeometry::default(), &SessionSpec::default(), 1).unwrap();
-    let f = fit(&s.samples, &PadGeometry::default(), &FitSettings::default()).unwrap();
+    // Issue 5 targets on the default (clamped-kernel) model, seeds 1..=3:
+    // corrected CoP MAE ≤ 1.0 mm in-sample and ≤ 1.3 mm leave-one-hole-out,
+    // force MAE ≤ 0.02 N. Measured (docs/calibration.md): in-sample
+    // 0.26–0.50 mm, held out 0.46–0.95 mm, force 0.001 N.
+    for seed in 1..=3 {
+        let s = generate(&PadGeometry::default(), &SessionSpec::default(), seed).unwrap();
+        let f = fit(&s.samples, &PadGeometry::default(), &FitSettings::default()).unwrap();
+        meets_targets(&f);
+    }
+}
+
+fn meets_targets(f: &padgrip::sensing::CalibrationFit) {
     for side in Side::BOTH {
         let r = &f.pad(side).report;
         assert!(
@@ -170,6 +179,33 @@ fn synthetic_session_meets_issue_targets() {
             r.cop_loho_mae_mm.unwrap() <= 1.3,
             "{side:?} held-out {:?}",
             r.cop_loho_mae_mm
+        );
+        assert!(r.force_mae_n <= 0.02);
+    }
+}
+
+#[test]
+fn softmax_bias_is_sized_alike_but_outside_the_correction_span() {
+    // The earlier softmax kernel (still selectable) has the same ≈ 5 mm raw
+    // error; the paper's per-cell correction leaves ≈ 2 mm of it (seed 1:
+    // 2.04 / 2.01 mm in-sample, docs/calibration.md).
+    let spec = SessionSpec {
+        params: SensorParams::softmax_bias(),
+        ..SessionSpec::default()
+    };
+    let s = generate(&PadGeometry::default(), &spec, 1).unwrap();
+    let f = fit(&s.samples, &PadGeometry::default(), &FitSettings::default()).unwrap();
+    for side in Side::BOTH {
+        let r = &f.pad(side).report;
+        assert!(
+            (4.0..6.0).contains(&r.cop_measured_mae_mm),
+            "{side:?} raw {}",
+            r.cop_measured_mae_mm
+        );
+        assert!(
+            r.cop_corrected_mae_mm > 1.5,
+            "{side:?} corrected {}",
+            r.cop_corrected_mae_mm
         );
         assert!(r.force_mae_n <= 0.02);
     }

@@ -348,3 +348,48 @@ fn perfect_sensor_through_the_cli_reports_zero_error() {
         assert!((c.c * 110_000.0 - 1.0).abs() < 1e-9 && c.d.abs() < 1e-9);
     }
 }
+
+#[test]
+fn synth_bias_kernel_is_selectable_and_checked() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("x.csv");
+    let err = padgrip()
+        .args(["synth", "calibration", "--bias-kernel", "gaussian", "-o"])
+        .arg(&out)
+        .assert()
+        .code(2)
+        .get_output()
+        .stderr
+        .clone();
+    let err = String::from_utf8(err).unwrap();
+    assert!(
+        err.contains("--bias-kernel") && err.contains("gaussian"),
+        "{err}"
+    );
+    assert!(!out.exists());
+    // The softmax kernel gives a different recording from the default.
+    let soft = d.path().join("soft.csv");
+    padgrip()
+        .args([
+            "synth",
+            "calibration",
+            "--samples",
+            "1",
+            "--bias-kernel",
+            "softmax",
+            "-o",
+        ])
+        .arg(&soft)
+        .assert()
+        .success();
+    let clamped = d.path().join("clamped.csv");
+    padgrip()
+        .args(["synth", "calibration", "--samples", "1", "-o"])
+        .arg(&clamped)
+        .assert()
+        .success();
+    assert_ne!(
+        std::fs::read(&soft).unwrap(),
+        std::fs::read(&clamped).unwrap()
+    );
+}

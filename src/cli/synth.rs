@@ -13,7 +13,7 @@ use rand_chacha::ChaCha8Rng;
 use super::CliError;
 use crate::io::write_atomic;
 use crate::pad::PadGeometry;
-use crate::sensing::model::{GRAVITY, PadLoad, PadSensorModel, SensorParams};
+use crate::sensing::model::{BiasKernel, GRAVITY, PadLoad, PadSensorModel, SensorParams};
 use crate::sensing::session::{SessionSpec, generate};
 use crate::sensing::wire::{Frame, encode};
 use crate::sensing::{Side, recording};
@@ -47,6 +47,11 @@ pub struct CalibrationArgs {
     /// mounting error, no bias); counts are not rounded.
     #[arg(long)]
     pub perfect: bool,
+    /// Load-path bias model: `clamped` (default; per-cell clamp terms,
+    /// λ = 1, ℓ = 18.5 mm) or `softmax` (the earlier model, λ = 0.9,
+    /// ℓ = 12 mm). See docs/calibration.md.
+    #[arg(long, default_value = "clamped")]
+    pub bias_kernel: String,
 }
 
 #[derive(Debug, clap::Args)]
@@ -60,6 +65,20 @@ pub struct WireArgs {
     /// `synth calibration` with the same seed.
     #[arg(long, default_value_t = 850)]
     pub frames: usize,
+    /// Load-path bias model, as for `synth calibration`.
+    #[arg(long, default_value = "clamped")]
+    pub bias_kernel: String,
+}
+
+/// Sensor parameters for a `--bias-kernel` name.
+fn params_for(kernel: &str) -> Result<SensorParams, CliError> {
+    match BiasKernel::from_name(kernel) {
+        Some(BiasKernel::Clamped) => Ok(SensorParams::default()),
+        Some(BiasKernel::Softmax) => Ok(SensorParams::softmax_bias()),
+        None => Err(CliError::input(format!(
+            "--bias-kernel: unknown kernel {kernel:?} (expected clamped or softmax)"
+        ))),
+    }
 }
 
 pub fn run(args: Args) -> Result<(), CliError> {
@@ -74,12 +93,13 @@ fn calibration(a: CalibrationArgs) -> Result<(), CliError> {
         return Err(CliError::input("--samples must be >= 1"));
     }
     let geometry = PadGeometry::default();
+    let biased = params_for(&a.bias_kernel)?;
     let spec = SessionSpec {
         samples_per_placement: a.samples,
         params: if a.perfect {
             SensorParams::perfect()
         } else {
-            SensorParams::default()
+            biased
         },
         ..SessionSpec::default()
     };
@@ -133,7 +153,7 @@ fn perfect_samples(
 
 fn wire(a: WireArgs) -> Result<(), CliError> {
     let g = PadGeometry::default();
-    let sensors = crate::sensing::session::sensors(&g, &SensorParams::default(), a.seed)
+    let sensors = crate::sensing::session::sensors(&g, &params_for(&a.bias_kernel)?, a.seed)
         .map_err(CliError::input)?;
     // Sample noise from its own stream (0), sensors as in the session.
     let mut rng = ChaCha8Rng::seed_from_u64(a.seed);

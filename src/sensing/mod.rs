@@ -25,7 +25,7 @@ pub use calibrate::{CalibrateError, CalibrationFit, FitSettings, PadReport};
 pub use correction::CopCorrection;
 pub use filter::{Decimator, MedianFilter, PadMedian};
 pub use loadcell::CellFit;
-pub use model::{PadLoad, PadSensorModel, SensorParams};
+pub use model::{BiasKernel, PadLoad, PadSensorModel, SensorParams};
 pub use reading::{Calibration, CalibrationFileError, PadCalibration, PadReading};
 pub use wire::{Decoder, DecoderStats, Frame};
 

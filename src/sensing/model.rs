@@ -8,16 +8,29 @@
 //! 1. **Statics.** The contact plate rests on three load cells at their
 //!    *actual* positions `s_i + e_i` (nominal positions from
 //!    [`PadGeometry`] plus a mounting error `e_i`). A rigid plate on three
-//!    supports carries a load `F` at `p` with the unique forces solving
-//!    `Σ f_i = F`, `Σ f_i s_i = F p` (barycentric coordinates of `p`).
-//! 2. **Load-path bias.** The 3-D printed plate is not rigid: part `λ` of the
-//!    load flows to the cells near the load. The carried forces are
-//!    `f'_i = (1 − λ) f_i + λ F φ_i(p)` with `φ = softmax(−|p − s_i|² / ℓ²)`,
-//!    which conserves `Σ f'_i = F` (the force reading stays right) and pulls
-//!    the apparent CoP toward the nearest cell (paper §3.3, Fig. 6b). Applied
-//!    only for compressive loads (`F > 0`).
+//!    point supports carries a load `F` at `p` with the unique forces
+//!    `F β_i(p)` solving `Σ f_i = F`, `Σ f_i s_i = F p` (barycentric
+//!    coordinates `β` of `p`).
+//! 2. **Load-path bias** (linear elasticity). Each cell carries
+//!    `f_i = F G_i(p)` with an influence function `G_i`, `Σ_i G_i = 1`
+//!    (vertical equilibrium: the cells are the only vertical supports).
+//!    On three *point* supports `G = β` whatever the plate's stiffness
+//!    (statically determinate), so a bias needs cells clamped to the plate
+//!    (moment-carrying joints the 1-D cells do not measure). Default,
+//!    [`BiasKernel::Clamped`]: a clamp forces the plate's influence field to
+//!    be flat at the cell, which removes the barycentric field's slope over a
+//!    reach around each cell; superposing the three cells' terms gives
+//!    `G_i = (1 − Σ_j ψ_j) β_i + ψ_i`, `ψ_j = λ exp(−|p − s_j|²/ℓ²)`, so
+//!    the apparent CoP moves by exactly `Δ(p) = Σ_j ψ_j (s_j − p)`: a sum of
+//!    independent pulls toward each cell, each a function of the distance
+//!    to that cell only. λ = 1 is a fully clamped cell (and the largest
+//!    strength for which the apparent CoP is still an invertible function of
+//!    the true one). The alternative [`BiasKernel::Softmax`],
+//!    `G_i = (1 − λ) β_i + λ softmax_i(−|p − s_i|²/ℓ²)`, couples the cells
+//!    through the softmax normalisation. Applied only for compressive loads
+//!    (`F > 0`); `docs/calibration.md` gives the argument for the default.
 //! 3. **Transduction.** Cell `i` reads
-//!    `S_i = O_i + g_i (f'_i + q_i f'_i²) + n`, `n ~ N(0, σ²)`, rounded and
+//!    `S_i = O_i + g_i (f_i + q_i f_i²) + n`, `n ~ N(0, σ²)`, rounded and
 //!    saturated to the HX711's signed 24-bit range.
 //!
 //! All randomness comes from the caller's RNG (use ChaCha with a seed).
@@ -73,14 +86,52 @@ pub struct SensorParams {
     /// Standard deviation of each cell's mounting position error per axis, m
     /// (default 0.0003: 3-D printed support tolerance).
     pub position_error_std: f64,
-    /// Load-path bias λ in [0, 1): fraction of the load that flows to the
-    /// cells near it instead of by rigid statics (default 0.9). This is the
-    /// one parameter sized to a paper figure: it makes the uncorrected CoP
-    /// MAE over the 19-hole pattern about the paper's 5 mm.
+    /// Shape of the load-path bias (default [`BiasKernel::Clamped`]).
+    #[serde(default)]
+    pub bias_kernel: BiasKernel,
+    /// Load-path bias strength λ in [0, 1] (default 1.0). Clamped kernel:
+    /// the fraction of the barycentric slope a cell's clamp removes at the
+    /// cell; 1 = fully clamped, the physical limit (above it the apparent
+    /// CoP map folds over near the cell and could not be corrected).
+    /// Softmax kernel: the fraction of the load routed through the softmax
+    /// (0.9 in [`SensorParams::softmax_bias`]).
     pub bias_strength: f64,
-    /// Load-path length ℓ of the bias softmax, m (default 0.012, ≈ 0.7 × the
-    /// 17 mm cell circle: loads within ~ℓ of a cell go mostly to it).
+    /// Reach ℓ of the bias kernel `exp(−d²/ℓ²)`, m (default 0.0185). With
+    /// λ = 1 fixed by the clamps this is the one parameter sized to a paper
+    /// figure: it makes the uncorrected CoP MAE over the 19 holes ×
+    /// {0.2, 0.5, 1.0} kg about the paper's 5 mm (docs/calibration.md).
     pub bias_length: f64,
+}
+
+/// Shape of the load-path bias (see the module documentation).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BiasKernel {
+    /// Superposition of per-cell clamp terms:
+    /// `G_i = (1 − Σ_j ψ_j) β_i + ψ_i`, `ψ_j = λ exp(−d_j²/ℓ²)`; the CoP
+    /// moves by `Σ_j ψ_j (s_j − p)`.
+    #[default]
+    Clamped,
+    /// `G_i = (1 − λ) β_i + λ softmax_i(−d_i²/ℓ²)` (the earlier model).
+    Softmax,
+}
+
+impl BiasKernel {
+    /// Name used on the command line ("clamped", "softmax").
+    pub fn name(self) -> &'static str {
+        match self {
+            BiasKernel::Clamped => "clamped",
+            BiasKernel::Softmax => "softmax",
+        }
+    }
+
+    pub fn from_name(s: &str) -> Option<Self> {
+        match s {
+            "clamped" => Some(BiasKernel::Clamped),
+            "softmax" => Some(BiasKernel::Softmax),
+            _ => None,
+        }
+    }
 }
 
 impl Default for SensorParams {
@@ -93,8 +144,9 @@ impl Default for SensorParams {
             rated_force: 19.6,
             noise_std_counts: 45.0,
             position_error_std: 0.0003,
-            bias_strength: 0.9,
-            bias_length: 0.012,
+            bias_kernel: BiasKernel::Clamped,
+            bias_strength: 1.0,
+            bias_length: 0.0185,
         }
     }
 }
@@ -110,6 +162,17 @@ impl SensorParams {
             noise_std_counts: 0.0,
             position_error_std: 0.0,
             bias_strength: 0.0,
+            ..Self::default()
+        }
+    }
+
+    /// The defaults with the earlier softmax bias (λ = 0.9, ℓ = 12 mm, sized
+    /// to the same ≈ 5 mm raw CoP MAE).
+    pub fn softmax_bias() -> Self {
+        Self {
+            bias_kernel: BiasKernel::Softmax,
+            bias_strength: 0.9,
+            bias_length: 0.012,
             ..Self::default()
         }
     }
@@ -144,8 +207,8 @@ impl SensorParams {
         if !nonneg(self.position_error_std) {
             return bad("position_error_std", "must be >= 0 m");
         }
-        if !(nonneg(self.bias_strength) && self.bias_strength < 1.0) {
-            return bad("bias_strength", "must be in [0, 1)");
+        if !(nonneg(self.bias_strength) && self.bias_strength <= 1.0) {
+            return bad("bias_strength", "must be in [0, 1]");
         }
         if !(self.bias_length.is_finite() && self.bias_length > 0.0) {
             return bad("bias_length", "must be > 0 m");
@@ -183,6 +246,7 @@ pub struct PadSensorModel {
     /// Nominal cell positions (from the geometry), m: what the host's
     /// CoP formula assumes.
     pub nominal_positions: [Vector2<f64>; 3],
+    pub bias_kernel: BiasKernel,
     pub bias_strength: f64,
     pub bias_length: f64,
     pub noise_std_counts: f64,
@@ -261,6 +325,7 @@ impl PadSensorModel {
         Ok(Self {
             cells,
             nominal_positions,
+            bias_kernel: params.bias_kernel,
             bias_strength: params.bias_strength,
             bias_length: params.bias_length,
             noise_std_counts: params.noise_std_counts,
@@ -269,23 +334,74 @@ impl PadSensorModel {
         })
     }
 
-    /// Forces the three cells carry under `load`, N (step 1 and 2).
-    pub fn cell_forces(&self, load: &PadLoad) -> [f64; 3] {
-        let f = load.normal_force;
-        let rigid = self.statics_inv * Vector3::new(f, f * load.cop.x, f * load.cop.y);
+    /// Rigid-plate (barycentric) shares `β_i(p)` on the actual cell
+    /// positions: `Σ β_i = 1`, `Σ β_i s_i = p`.
+    pub fn barycentric(&self, p: &Vector2<f64>) -> [f64; 3] {
+        let b = self.statics_inv * Vector3::new(1.0, p.x, p.y);
+        [b[0], b[1], b[2]]
+    }
+
+    /// Influence function `G_i(p)`: the share of a unit compressive point
+    /// load at `p` that cell `i` carries (step 1 and 2). `Σ_i G_i = 1`.
+    pub fn influence(&self, p: &Vector2<f64>) -> [f64; 3] {
+        let beta = self.barycentric(p);
         let lam = self.bias_strength;
-        if f.is_nan() || f <= 0.0 || lam == 0.0 {
-            return [rigid[0], rigid[1], rigid[2]];
+        if lam == 0.0 {
+            return beta;
         }
+        let l2 = self.bias_length * self.bias_length;
         let d2 = self
             .cells
             .each_ref()
-            .map(|c| (c.position - load.cop).norm_squared());
-        let dmin = d2.iter().copied().fold(f64::INFINITY, f64::min);
-        let l2 = self.bias_length * self.bias_length;
-        let w = d2.map(|d| (-(d - dmin) / l2).exp());
-        let sw: f64 = w.iter().sum();
-        std::array::from_fn(|i| (1.0 - lam) * rigid[i] + lam * f * w[i] / sw)
+            .map(|c| (c.position - p).norm_squared());
+        match self.bias_kernel {
+            BiasKernel::Clamped => {
+                let psi = d2.map(|d| lam * (-d / l2).exp());
+                let rigid = 1.0 - psi.iter().sum::<f64>();
+                std::array::from_fn(|i| rigid * beta[i] + psi[i])
+            }
+            BiasKernel::Softmax => {
+                let dmin = d2.iter().copied().fold(f64::INFINITY, f64::min);
+                let w = d2.map(|d| (-(d - dmin) / l2).exp());
+                let sw: f64 = w.iter().sum();
+                std::array::from_fn(|i| (1.0 - lam) * beta[i] + lam * w[i] / sw)
+            }
+        }
+    }
+
+    /// Forces the three cells carry under `load`, N (step 1 and 2):
+    /// `F G_i(p)` for `F > 0`, rigid statics otherwise.
+    pub fn cell_forces(&self, load: &PadLoad) -> [f64; 3] {
+        let f = load.normal_force;
+        if f.is_nan() || f <= 0.0 || self.bias_strength == 0.0 {
+            return self.barycentric(&load.cop).map(|b| f * b);
+        }
+        self.influence(&load.cop).map(|g| f * g)
+    }
+
+    /// Forces the cells carry under a distributed load given as point loads
+    /// `(position m, normal force N)` (e.g. the quadrature points of a
+    /// contact pressure field): by linear elasticity the superposition
+    /// `Σ_q cell_forces(F_q at p_q)`. For a bias that is not affine in `p`
+    /// this differs from loading the resultant at the CoP.
+    pub fn cell_forces_distributed(&self, loads: &[(Vector2<f64>, f64)]) -> [f64; 3] {
+        let mut out = [0.0; 3];
+        for (p, f) in loads {
+            let c = self.cell_forces(&PadLoad {
+                normal_force: *f,
+                cop: *p,
+            });
+            for i in 0..3 {
+                out[i] += c[i];
+            }
+        }
+        out
+    }
+
+    /// Raw counts for the forces the cells carry (transduction, noise,
+    /// rounding, saturation), e.g. from [`Self::cell_forces_distributed`].
+    pub fn raw_counts_from_carried(&self, carried: &[f64; 3], rng: &mut impl Rng) -> [i32; 3] {
+        self.quantize(self.ideal_counts(carried), rng)
     }
 
     /// Noise-free, unrounded counts for the forces the cells carry (step 3
