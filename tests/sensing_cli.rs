@@ -225,9 +225,11 @@ fn replay_streams_calibrated_readings_and_logs_mcap() {
     // After the 2 s ramp the squeeze is 3 N and the CoP circles at 5 mm
     // (synth wire: p = 5 mm (cos 0.5t, sin 0.5t), t = k / 85 s); the
     // calibration was fitted on the same sensors. Force: exact up to noise.
-    // CoP: the corrected error of this model near 5 mm off-centre toward a
-    // cell is 3-4 mm (docs/calibration.md); bound it loosely here, the exact
-    // values are checked against the library pipeline below.
+    // CoP: these points are not calibration holes, so the bound is the
+    // issue's held-out target (1.3 mm) for the worst sample and the
+    // in-sample target (1.0 mm) for the mean; measured 0.24 mm mean, 0.43 mm
+    // worst (seed 1). The exact values are checked against the library
+    // pipeline below.
     let mut errs = Vec::new();
     for r in rows.iter().filter(|r| r["t"].as_f64().unwrap() > 2.2) {
         let t = f64::from(u16::try_from(r["seq"].as_u64().unwrap()).unwrap()) / 85.0;
@@ -243,7 +245,7 @@ fn replay_streams_calibrated_readings_and_logs_mcap() {
     let mean = errs.iter().sum::<f64>() / errs.len() as f64;
     let worst = errs.iter().copied().fold(0.0, f64::max);
     assert!(
-        mean < 0.0045 && worst < 0.005,
+        mean < 0.001 && worst < 0.0013,
         "CoP error mean {mean} worst {worst}"
     );
     // The command's output is exactly the library pipeline's.
