@@ -125,8 +125,8 @@ fn least_squares_scale_equals_the_two_point_formula_on_one_weight() {
 
 #[test]
 fn synthetic_session_accuracy() {
-    // Honest figures on the default model (seed 1), compared with what the
-    // model implies, not with the issue's targets (see the ignored test):
+    // Figures on the default model (seed 1) against what the model implies
+    // (the issue's targets are `synthetic_session_meets_issue_targets`):
     // the raw CoP error is the bias the model was sized for (~5 mm), the
     // correction must reduce it, and the force is exact up to noise and
     // non-linearity because the bias conserves Σ f.
