@@ -95,8 +95,13 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let min_d = plan
         .segments
         .iter()
-        .map(|s| s.min_distance)
+        .filter_map(|s| s.min_distance)
         .fold(f64::INFINITY, f64::min);
+    let closest = if min_d.is_finite() {
+        format!("closest pair {:.1} mm", min_d * 1e3)
+    } else {
+        "collision not checked".to_string()
+    };
     println!(
         "{}: {} in {} QPs, {:.1} ms; {} nodes over {:.2} s; cost {:.6}; node violation {:.1e}",
         output.display(),
@@ -109,9 +114,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
         plan.solver.max_violation
     );
     println!(
-        "  force reference {fmin:.3}..{fmax:.3} N ({}); between-node grasp violation up to {worst_between:.2e}; closest pair {:.1} mm",
+        "  force reference {fmin:.3}..{fmax:.3} N ({}); between-node grasp violation up to {worst_between:.2e}; {closest}",
         plan.force_method,
-        min_d * 1e3
     );
     Ok(())
 }

@@ -120,8 +120,9 @@ pub struct Segment {
     pub grasp_violation: f64,
     /// Family of that violation.
     pub grasp_violation_family: String,
-    /// Smallest signed distance of the checked pairs over the segment, m.
-    pub min_distance: f64,
+    /// Smallest signed distance of the checked pairs over the segment, m
+    /// (null when the task disables collision checking).
+    pub min_distance: Option<f64>,
 }
 
 /// Violation of one constraint family: the largest over all nodes.

@@ -516,7 +516,7 @@ pub fn plan(
             force_paper: req_paper,
             grasp_violation: worst_v,
             grasp_violation_family: worst_f,
-            min_distance: if min_d.is_finite() { min_d } else { -1.0 },
+            min_distance: min_d.is_finite().then_some(min_d),
         });
         // Time: the slowest joint at the speed fraction.
         let dt = (0..dof)
