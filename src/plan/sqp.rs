@@ -552,6 +552,65 @@ fn shift_linearisation(con: &Constraints, trial: &Constraints, p: &[f64]) -> Con
     out
 }
 
+/// The QP with the linearised equalities only (no bounds, inequalities or
+/// cones): min ½pᵀHp + gᵀp s.t. h + Jp = 0.
+fn solve_equality_qp(
+    hess: &[(usize, usize, f64)],
+    grad: &[f64],
+    con: &Constraints,
+) -> Option<(Vec<f64>, Vec<f64>)> {
+    let n = grad.len();
+    let (mut pi, mut pj, mut pv) = (Vec::new(), Vec::new(), Vec::new());
+    for &(r, c, v) in hess {
+        pi.push(r);
+        pj.push(c);
+        pv.push(v);
+    }
+    let p = CscMatrix::new_from_triplets(n, n, pi, pj, pv);
+    let (mut ai, mut aj, mut av) = (Vec::new(), Vec::new(), Vec::new());
+    let mut b = Vec::with_capacity(con.eq.len());
+    for i in 0..con.eq.len() {
+        for (c, v) in con.eq.entries(i) {
+            ai.push(i);
+            aj.push(c);
+            av.push(v);
+        }
+        b.push(-con.eq.value[i]);
+    }
+    let a = CscMatrix::new_from_triplets(con.eq.len(), n, ai, aj, av);
+    let cones = if con.eq.is_empty() {
+        vec![]
+    } else {
+        vec![SupportedConeT::ZeroConeT(con.eq.len())]
+    };
+    solve_qp(&Qp {
+        p,
+        q: grad.to_vec(),
+        a,
+        b,
+        cones,
+        n,
+    })
+}
+
+/// Whether step p keeps the linearised inequalities and cones satisfied and
+/// stays inside the bounds (then the equality-only QP solved the full QP).
+fn step_respects_inequalities(con: &Constraints, p: &[f64], lo: &[f64], hi: &[f64]) -> bool {
+    let lin =
+        |rows: &Rows, i: usize| rows.value[i] + rows.entries(i).map(|(c, v)| v * p[c]).sum::<f64>();
+    p.iter()
+        .zip(lo.iter().zip(hi))
+        .all(|(v, (l, h))| *v >= *l && *v <= *h)
+        && (0..con.ineq.len()).all(|i| lin(&con.ineq, i) <= 0.0)
+        && con.cones.iter().all(|c| {
+            (0..c.rows.len())
+                .map(|i| lin(&c.rows, i).powi(2))
+                .sum::<f64>()
+                .sqrt()
+                <= c.radius
+        })
+}
+
 /// Linearised (model) ℓ1 violation after step p.
 fn model_violation(con: &Constraints, p: &[f64]) -> f64 {
     let lin =
@@ -641,6 +700,18 @@ pub fn solve(
                 // convergence on h); fall back to slacks when infeasible.
                 let mut step = None;
                 if near_feasible {
+                    // Newton step first: equalities only (one KKT system); it is
+                    // the QP's solution whenever it leaves every inequality,
+                    // cone and bound inactive — the common case near the end.
+                    step = solve_equality_qp(&hess, &grad, &con)
+                        .filter(|(p, _)| step_respects_inequalities(&con, p, &lo, &hi))
+                        .map(|(p, z)| {
+                            let mut m = Multipliers::zeros(&con);
+                            m.eq.copy_from_slice(&z[..con.eq.len()]);
+                            (p, m)
+                        });
+                }
+                if near_feasible && step.is_none() {
                     step = solve_qp(&build_qp(&hess, &grad, &con, &lo, &hi, penalty, true))
                         .map(|(p, z)| (p, Multipliers::from_duals(&con, true, n, &z)));
                 }
