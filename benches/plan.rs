@@ -55,6 +55,7 @@ fn peer_sqp(bencher: divan::Bencher, nodes: usize) {
         collision_activation: 0.03,
         pad_targets: None,
         box_centre: None,
+        midpoints: false,
     };
     let settings = sqp::Settings::default();
     bencher.bench_local(|| {

@@ -190,6 +190,9 @@ pub struct ConstraintSpec {
     pub collision_margin: f64,
     /// Penalise u[0] = u[N] = 0 (start and end at rest; default true).
     pub rest_smoothing: bool,
+    /// Also impose the collision rows at every segment midpoint, so the
+    /// straight-line motion between nodes keeps the margin too (default false).
+    pub midpoints: bool,
     /// Override of T_L − T_R held on every node, m (normal/exact modes;
     /// default: its value at the start).
     pub relative_translation: Option<[f64; 3]>,
@@ -214,6 +217,7 @@ impl Default for ConstraintSpec {
             collision: true,
             collision_margin: 0.01,
             rest_smoothing: true,
+            midpoints: false,
             relative_translation: None,
             normals: None,
         }

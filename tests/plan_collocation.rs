@@ -38,6 +38,7 @@ fn setup(r: &Robot, nodes: usize, mode: Mode, collision: Option<f64>) -> Setup {
         collision_activation: 1.0,
         pad_targets: None,
         box_centre: None,
+        midpoints: false,
     }
 }
 

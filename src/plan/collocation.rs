@@ -94,6 +94,10 @@ impl Family {
     }
 }
 
+/// Node number of a segment midpoint's rows: `MIDPOINT_TAG + k` is the
+/// midpoint of nodes k and k+1 (0-based).
+pub const MIDPOINT_TAG: u32 = 100_000;
+
 /// Which closed-chain constraint set holds on every node.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -215,6 +219,8 @@ pub struct Setup {
     /// rows: a scale below 1 makes the ℓ1 merit give way on this target
     /// first, so an unreachable goal ends at the closest reachable one.
     pub box_centre: Option<(Vector3<f64>, f64)>,
+    /// Also impose every row at each segment midpoint.
+    pub midpoints: bool,
 }
 
 /// The collocation NLP over the free nodes.
@@ -471,6 +477,37 @@ impl<'a> Collocation<'a> {
         }
     }
 
+    /// The collision rows at every segment midpoint (q[k] + q[k+1])/2,
+    /// tagged with node [`MIDPOINT_TAG`] + k; a row's gradient is split ½/½
+    /// over the segment's free end nodes. (The grasp rows are not repeated
+    /// there: 6–9 more equations per segment on 10 joints over-determine the
+    /// chain; their between-node drift is reported per segment instead.)
+    fn midpoint_rows(&mut self, x: &[f64], jacobian: bool, out: &mut Constraints) {
+        let n = self.setup.nodes;
+        let d = self.dof;
+        let mut tmp = Constraints::default();
+        for k in 0..n - 1 {
+            let (a, b) = (self.node(x, k), self.node(x, k + 1));
+            let q: Vec<f64> = a.iter().zip(&b).map(|(u, v)| 0.5 * (u + v)).collect();
+            tmp.clear();
+            self.node_rows(&q, MIDPOINT_TAG as usize + k, 0, jacobian, &mut tmp);
+            let cols: Vec<usize> = [k, k + 1]
+                .into_iter()
+                .filter(|&j| j >= 1 && j + 1 < n)
+                .map(|j| (j - 1) * d)
+                .collect();
+            let split = |rows: &Rows, i: usize| -> Vec<(usize, f64)> {
+                rows.entries(i)
+                    .flat_map(|(c, v)| cols.iter().map(move |&off| (off + c, 0.5 * v)))
+                    .collect()
+            };
+            for i in 0..tmp.ineq.len() {
+                out.ineq
+                    .push(tmp.ineq.value[i], tmp.ineq.tag[i], split(&tmp.ineq, i));
+            }
+        }
+    }
+
     /// Σ λᵢ ∇cᵢ at q for the rows `rows` of one node (multipliers in the
     /// same order), into `g` (length dof).
     fn weighted_gradient(&mut self, q: &[f64], node: usize, m: &NodeMultipliers, g: &mut [f64]) {
@@ -635,6 +672,9 @@ impl Problem for Collocation<'_> {
             let q = x[(k - 1) * self.dof..k * self.dof].to_vec();
             self.node_rows(&q, k, (k - 1) * self.dof, jacobian, out);
         }
+        if self.setup.midpoints {
+            self.midpoint_rows(x, jacobian, out);
+        }
     }
 
     fn curvature(&mut self, x: &[f64], m: &Multipliers) -> Vec<(usize, usize, f64)> {
@@ -654,14 +694,21 @@ impl Problem for Collocation<'_> {
         {
             return out;
         }
+        // Midpoint rows (tags ≥ MIDPOINT_TAG) contribute no curvature.
         for (t, l) in con.eq.tag.iter().zip(&m.eq) {
-            per_node[t.node as usize].eq.push(*l);
+            if let Some(pn) = per_node.get_mut(t.node as usize) {
+                pn.eq.push(*l);
+            }
         }
         for (t, l) in con.ineq.tag.iter().zip(&m.ineq) {
-            per_node[t.node as usize].ineq.push(*l);
+            if let Some(pn) = per_node.get_mut(t.node as usize) {
+                pn.ineq.push(*l);
+            }
         }
         for (c, l) in con.cones.iter().zip(&m.cone) {
-            per_node[c.tag.node as usize].cone.push(l.clone());
+            if let Some(pn) = per_node.get_mut(c.tag.node as usize) {
+                pn.cone.push(l.clone());
+            }
         }
         let h = 1e-6;
         let mut g0 = vec![0.0; d];

@@ -131,6 +131,7 @@ fn ik_setup(task: &Task, robot: &Robot, q_ref: &[f64], mode: Mode, grasp: Grasp)
         collision_activation: 0.03,
         pad_targets: None,
         box_centre: None,
+        midpoints: false,
     }
 }
 
@@ -162,7 +163,7 @@ fn family_violations(violations: &[(sqp::Tag, f64)], scale_box: f64) -> Vec<Fami
                     *v
                 };
                 if best.is_none_or(|b| v > b.0) {
-                    best = Some((v, t.node as usize + 1));
+                    best = Some((v, node_number(t.node)));
                 }
             }
         }
@@ -176,6 +177,16 @@ fn family_violations(violations: &[(sqp::Tag, f64)], scale_box: f64) -> Vec<Fami
         }
     }
     out
+}
+
+/// 1-based node number of a row tag (a midpoint row reports the segment's
+/// first node).
+fn node_number(tag_node: u32) -> usize {
+    if tag_node >= super::collocation::MIDPOINT_TAG {
+        (tag_node - super::collocation::MIDPOINT_TAG) as usize + 1
+    } else {
+        tag_node as usize + 1
+    }
 }
 
 /// Plan a loaded task on its robot.
@@ -292,6 +303,7 @@ pub fn plan(
         collision_activation: 0.03,
         pad_targets: None,
         box_centre: None,
+        midpoints: task.constraints.midpoints,
     };
 
     let mut all_nodes: Vec<Vec<f64>> = vec![q_start.clone()];
@@ -413,6 +425,7 @@ pub fn plan(
                     family: t.family,
                     node: t.node + (all_nodes.len() as u32 - 1),
                 },
+                // (midpoint tags keep their offset: MIDPOINT_TAG + node)
                 *v,
             )
         }));

@@ -1,0 +1,133 @@
+//! The planner end to end through the library: the bundled tasks converge,
+//! plans are deterministic, and collision constraints hold at and between
+//! nodes when the unconstrained motion would violate them.
+
+use std::path::Path;
+
+use padgrip::plan::file::Plan;
+use padgrip::plan::planner::{self, Options};
+use padgrip::robot::Robot;
+use padgrip::task;
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn plan_file(path: &Path) -> (Plan, Robot) {
+    let t = task::load(path).unwrap();
+    let robot = Robot::load(&t.robot_path()).unwrap();
+    (
+        planner::plan(&t, &robot, &Options::default(), |_| {}).unwrap(),
+        robot,
+    )
+}
+
+#[test]
+fn every_bundled_task_converges_with_tight_node_violation() {
+    for name in [
+        "exp1_horizontal",
+        "exp2_vertical",
+        "exp3_lift_vertical",
+        "exp4_lift_tilted",
+    ] {
+        let (p, _) = plan_file(&root().join(format!("tasks/{name}.yaml")));
+        assert_eq!(p.solver.status, "converged", "{name}");
+        assert!(
+            p.solver.max_violation <= 1e-8,
+            "{name}: {}",
+            p.solver.max_violation
+        );
+        assert_eq!(p.segments.len(), p.nodes.len() - 1);
+        // Times increase; every segment's reference is at least the initial one.
+        assert!(p.nodes.windows(2).all(|w| w[1].t > w[0].t), "{name}");
+        assert!(
+            p.segments
+                .iter()
+                .all(|s| s.force_reference >= p.initial_force),
+            "{name}"
+        );
+        assert!(
+            p.segments
+                .iter()
+                .all(|s| s.force_exact > 0.0 && s.force_paper > 0.0),
+            "{name}"
+        );
+    }
+}
+
+#[test]
+fn planning_is_deterministic() {
+    let (a, _) = plan_file(&root().join("tasks/exp1_horizontal.yaml"));
+    let (b, _) = plan_file(&root().join("tasks/exp1_horizontal.yaml"));
+    assert_eq!(a.to_json(), b.to_json());
+}
+
+#[test]
+fn experiment2_reference_steps_up_and_down_with_the_moment() {
+    // The box pitches as it is lifted, its CoM lever arm about the pads grows
+    // and shrinks again: the per-segment reference must rise above the
+    // initial 2 N and come back down.
+    let (p, _) = plan_file(&root().join("tasks/exp2_vertical.yaml"));
+    let f: Vec<f64> = p.segments.iter().map(|s| s.force_reference).collect();
+    let (imax, fmax) = f
+        .iter()
+        .enumerate()
+        .fold((0, 0.0f64), |b, (i, v)| if *v > b.1 { (i, *v) } else { b });
+    assert!(fmax > f[0] + 0.2, "reference {f:?}");
+    assert!(*f.last().unwrap() < fmax - 0.2, "reference {f:?}");
+    assert!(imax > 0 && imax < f.len() - 1);
+}
+
+/// A narrow box held close to the body and moved sideways: the forearms and
+/// hands come within 2 cm of each other unless the collision rows push them
+/// apart.
+fn forearm_task(dir: &Path, collision: bool) -> std::path::PathBuf {
+    let text = format!(
+        "robot: {}\nbox: {{mass: 0.1, size: [0.08, 0.05, 0.08]}}\ngrasp: {{box_pose: {{position: [0.15, 0.0, 0.02]}}}}\n\
+         motion:\n  via: [{{translation: [0.0, -0.03, 0.0]}}]\n  goal: {{translation: [0.0, 0.02, 0.0]}}\nnodes: 15\n\
+         constraints: {{mode: rigid, collision: {collision}, collision_margin: 0.02, max_tilt_deg: 20, midpoints: true}}\n",
+        root().join("robots/nao.yaml").display()
+    );
+    let p = dir.join(format!("forearms_{collision}.yaml"));
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn min_node_distance(plan: &Plan, robot: &Robot) -> f64 {
+    let mut ws = robot.workspace();
+    plan.nodes
+        .iter()
+        .map(|n| {
+            robot.fk(&n.q, &mut ws).unwrap();
+            robot.closest_pair(&ws).unwrap().distance
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+#[test]
+fn forearms_driven_together_keep_the_margin_at_and_between_nodes() {
+    let dir = tempfile::tempdir().unwrap();
+    // Without collision rows the motion comes closer than the margin...
+    let (free, robot) = plan_file(&forearm_task(dir.path(), false));
+    let free_min = min_node_distance(&free, &robot);
+    assert!(
+        free_min < 0.02 - 1e-3,
+        "unconstrained closest pair {free_min}"
+    );
+    // ...with them every node keeps it (to the SQP tolerance), and with the
+    // midpoint rows the straight-line motion between nodes dips below it by
+    // at most 1e-6 m (measured 7e-8: second order between node and midpoint).
+    let (p, robot) = plan_file(&forearm_task(dir.path(), true));
+    let node_min = min_node_distance(&p, &robot);
+    assert!(node_min >= 0.02 - 1e-8, "nodes: {node_min}");
+    let between = p
+        .segments
+        .iter()
+        .filter_map(|s| s.min_distance)
+        .fold(f64::INFINITY, f64::min);
+    assert!(between >= 0.02 - 1e-6, "between nodes: {between}");
+    assert!(
+        between < 0.02 + 1e-4,
+        "the margin should be active: {between}"
+    );
+}
