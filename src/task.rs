@@ -41,7 +41,8 @@ pub struct Task {
     pub grasp: GraspSpec,
     /// Where it goes.
     pub motion: MotionSpec,
-    /// Collocation nodes N per leg of the motion (default 20, at least 3).
+    /// Collocation nodes N per leg of the motion, start and goal included
+    /// (default 20, at least 2).
     #[serde(default = "default_nodes")]
     pub nodes: usize,
     #[serde(default)]
@@ -379,13 +380,10 @@ pub fn validate(t: &Task) -> Result<(), (String, String)> {
             "via points need a box-pose goal (motion.goal)".into(),
         );
     }
-    if t.nodes < 3 {
+    if t.nodes < 2 {
         return err(
             "nodes",
-            format!(
-                "need at least 3 nodes (start, goal and one free), got {}",
-                t.nodes
-            ),
+            format!("need at least 2 nodes (start and goal), got {}", t.nodes),
         );
     }
     if t.nodes > 1000 {

@@ -664,6 +664,24 @@ pub fn solve(
         .collect();
     let mut con = Constraints::default();
     let mut trial = Constraints::default();
+    if n == 0 {
+        // Nothing to optimise: report the constraints as they are.
+        problem.constraints(&x, false, &mut con);
+        let max_violation = con.max_violation();
+        return Outcome {
+            status: if max_violation <= settings.constraint_tol {
+                Status::Converged
+            } else {
+                Status::Infeasible
+            },
+            max_violation,
+            violations: con.violations(),
+            cost: problem.cost(&x),
+            x,
+            iterations: 0,
+            penalty: settings.penalty,
+        };
+    }
     let mut grad = vec![0.0; n];
     let mut penalty = settings.penalty;
     let mut radius = settings.trust_radius;
