@@ -1,4 +1,4 @@
-//! `padgrip plan TASK [-o FILE] [--timings]`: plan a task and write the
+//! `padgrip plan TASK [-o FILE] [--mcap FILE] [--timings]`: plan a task and write the
 //! plan file.
 
 use std::io::IsTerminal;
@@ -19,6 +19,10 @@ pub struct Args {
     /// file differ between runs; `padgrip diff` ignores it).
     #[arg(long)]
     pub timings: bool,
+    /// Also write the plan as an MCAP file for Foxglove (joint states, frame
+    /// transforms, collision scene, force references; docs/plan-viewer.md).
+    #[arg(long, value_name = "FILE")]
+    pub mcap: Option<PathBuf>,
     /// No progress output.
     #[arg(short, long)]
     pub quiet: bool,
@@ -77,6 +81,10 @@ pub fn run(args: Args) -> Result<(), CliError> {
     }
     crate::io::write_atomic(&output, plan.to_json().as_bytes())
         .map_err(|e| CliError::job(format!("cannot write {}: {e}", output.display())))?;
+    if let Some(path) = &args.mcap {
+        crate::plan::mcap::write_plan_mcap(&plan, &robot, path)
+            .map_err(|e| CliError::job(format!("{}: {e}", path.display())))?;
+    }
     let fmax = plan
         .segments
         .iter()

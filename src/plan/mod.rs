@@ -4,5 +4,6 @@
 pub mod collocation;
 pub mod diff;
 pub mod file;
+pub mod mcap;
 pub mod planner;
 pub mod sqp;
