@@ -600,7 +600,7 @@ fn scene_update(plan: &Plan, robot: &Robot, links: &[usize], t_ns: u64) -> Scene
         let mut e = entity(stamp, &link.name, &link.name);
         let kinds: Vec<&str> = link.shapes.iter().map(|s| s.kind()).collect();
         e.metadata.push(KeyValuePair {
-            key: "collision shapes".into(),
+            key: "collision_shapes".into(),
             value: kinds.join(", "),
         });
         for s in &link.shapes {
