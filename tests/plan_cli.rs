@@ -148,11 +148,12 @@ fn negative_mass_is_rejected() {
 
 #[test]
 fn too_few_nodes_are_rejected() {
-    // N = 2 leaves no free node (q[1] and q[N] are fixed).
+    // N < 2: there must be a start and a goal node (N = 2 is valid: the
+    // straight line between them, checked like any plan).
     fails(
-        &task_text(|t| t.replace("nodes: 10", "nodes: 2")),
+        &task_text(|t| t.replace("nodes: 10", "nodes: 1")),
         2,
-        &["nodes", "at least 3", "got 2"],
+        &["nodes", "at least 2", "got 1"],
     );
 }
 
