@@ -438,12 +438,23 @@ fn two_runs_are_byte_identical_and_diff_accepts_them() {
 #[test]
 fn diff_with_loose_tolerances_accepts_a_different_plan() {
     // exp3 and exp4 differ only by the side tilt: the same joints within a
-    // radian, pads within 1 m, forces within 10 N.
+    // radian, pads within 1 m and 90°, forces within 10 N, times within 1 s.
     let out = padgrip()
         .arg("diff")
         .arg(root().join("plans/exp3_lift_vertical.plan.json"))
         .arg(root().join("plans/exp4_lift_tilted.plan.json"))
-        .args(["--tol-rad", "1", "--tol-m", "1", "--tol-n", "10"])
+        .args([
+            "--tol-rad",
+            "1",
+            "--tol-m",
+            "1",
+            "--tol-n",
+            "10",
+            "--tol-deg",
+            "90",
+            "--tol-s",
+            "1",
+        ])
         .output()
         .unwrap();
     assert_eq!(
@@ -572,16 +583,12 @@ fn diff_rejects_missing_files_and_negative_tolerances() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("--tol-m"));
 }
 
-// ------------------------------------------------------------- known bugs
+// ------------------------------------------------------------- end nodes
 
-/// `motion.goal_joints` is used as q[N] without checking it against the
-/// grasp (collocation rows are imposed on the free nodes 2..N−1 only): a
-/// goal that breaks the closed chain still gives "converged", exit 0, with
-/// the break visible only as the last segment's `grasp_violation` (0.2 rad
-/// here). It should exit 1 naming `motion.goal_joints`. Remove the `ignore`
-/// with the fix in src/plan/planner.rs.
+/// `motion.goal_joints` is q[N]: the planner checks the fixed end nodes
+/// against the grasp rows too, so a goal that breaks the closed chain exits
+/// 1 naming `motion.goal_joints` (it used to pass as "converged").
 #[test]
-#[ignore = "bug: goal_joints are not checked against the grasp constraints"]
 fn goal_joints_that_break_the_grasp_are_rejected() {
     // The robot's home posture (pads facing 0.10 m apart), and the same
     // with LShoulderPitch lowered by 0.2 rad: the left pad alone moves.

@@ -1,4 +1,4 @@
-//! `padgrip diff A B [--tol-rad R --tol-m M --tol-n F]`: compare two plans;
+//! `padgrip diff A B [--tol-rad R --tol-m M --tol-n F --tol-deg D --tol-s S]`: compare two plans;
 //! exit 1 when B deviates from A beyond the tolerances.
 
 use std::path::PathBuf;
@@ -22,6 +22,12 @@ pub struct Args {
     /// Force-reference tolerance, N.
     #[arg(long, default_value_t = 1e-6)]
     pub tol_n: f64,
+    /// Pad-orientation tolerance, degrees.
+    #[arg(long, default_value_t = 1e-4)]
+    pub tol_deg: f64,
+    /// Node-time tolerance, s.
+    #[arg(long, default_value_t = 1e-6)]
+    pub tol_s: f64,
 }
 
 pub fn run(args: Args) -> Result<(), CliError> {
@@ -41,6 +47,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
         rad: args.tol_rad,
         m: args.tol_m,
         n: args.tol_n,
+        pad_rad: args.tol_deg.to_radians(),
+        s: args.tol_s,
     };
     println!("padgrip diff {} {}", args.a.display(), args.b.display());
     for c in &d.changes {

@@ -30,7 +30,8 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<(), CliError> {
     let task = crate::task::load(&args.task).map_err(CliError::input)?;
-    let robot = Robot::load(&task.robot_path()).map_err(CliError::input)?;
+    let robot = Robot::load(&task.robot_path())
+        .map_err(|e| CliError::input(format!("{}: robot: {e}", args.task.display())))?;
     for note in &robot.notes {
         eprintln!("note: {note}");
     }

@@ -13,6 +13,10 @@ pub struct Tolerances {
     pub m: f64,
     /// Force reference, N.
     pub n: f64,
+    /// Pad orientation, rad.
+    pub pad_rad: f64,
+    /// Node time, s.
+    pub s: f64,
 }
 
 /// Deviations between plans A and B.
@@ -116,6 +120,8 @@ impl Diff {
         !structural
             && self.joint_max.iter().all(|(_, v)| *v <= tol.rad)
             && self.pad_position.0 <= tol.m
+            && self.pad_rotation.0 <= tol.pad_rad
+            && self.time <= tol.s
             && self.force.0 <= tol.n
     }
 }

@@ -144,7 +144,8 @@ pub struct SolverReport {
     pub status: String,
     /// QP solves, summed over the legs.
     pub iterations: usize,
-    /// Paper cost of the whole trajectory.
+    /// Objective of the whole trajectory (the paper's cost, plus the rest
+    /// and tilt terms when the task enables them), summed over the legs.
     pub cost: f64,
     /// Largest single constraint violation at any node.
     pub max_violation: f64,

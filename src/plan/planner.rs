@@ -179,6 +179,90 @@ fn family_violations(violations: &[(sqp::Tag, f64)], scale_box: f64) -> Vec<Fami
     out
 }
 
+/// The box position closest to `goal` that a constraint set reaches:
+/// x = [q, s], min ‖s‖² + 1e-6‖q − q_ref‖² s.t. the set's rows at q and
+/// c(q) − goal − s = 0 (c: the pads' midpoint). A quadratic cost in the
+/// augmented variables, so the SQP applies as it is.
+struct ClosestGoal<'a> {
+    inner: Collocation<'a>,
+    robot: &'a Robot,
+    goal: Vector3<f64>,
+    q_ref: Vec<f64>,
+}
+
+const CLOSEST_REG: f64 = 1e-6;
+
+impl sqp::Problem for ClosestGoal<'_> {
+    fn dim(&self) -> usize {
+        self.robot.dof() + 3
+    }
+    fn hessian(&self) -> Vec<(usize, usize, f64)> {
+        let d = self.robot.dof();
+        (0..d)
+            .map(|i| (i, i, 2.0 * CLOSEST_REG))
+            .chain((d..d + 3).map(|i| (i, i, 2.0)))
+            .collect()
+    }
+    fn cost(&mut self, x: &[f64]) -> f64 {
+        let d = self.robot.dof();
+        let reg: f64 = x[..d]
+            .iter()
+            .zip(&self.q_ref)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum();
+        CLOSEST_REG * reg + x[d..].iter().map(|v| v * v).sum::<f64>()
+    }
+    fn gradient(&mut self, x: &[f64], g: &mut [f64]) {
+        let d = self.robot.dof();
+        for i in 0..d {
+            g[i] = 2.0 * CLOSEST_REG * (x[i] - self.q_ref[i]);
+        }
+        for i in d..d + 3 {
+            g[i] = 2.0 * x[i];
+        }
+    }
+    fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        let mut lo = self.robot.lower.clone();
+        let mut hi = self.robot.upper.clone();
+        lo.extend([-1.0; 3]);
+        hi.extend([1.0; 3]);
+        (lo, hi)
+    }
+    fn constraints(&mut self, x: &[f64], jacobian: bool, out: &mut Constraints) {
+        let d = self.robot.dof();
+        out.clear();
+        let q = &x[..d];
+        self.inner.node_rows(q, 1, 0, jacobian, out);
+        let mut ws = self.robot.workspace();
+        self.robot.fk(q, &mut ws).expect("dimension");
+        let c = (self.robot.pad_pose(&ws, Side::Left).translation.vector
+            + self.robot.pad_pose(&ws, Side::Right).translation.vector)
+            * 0.5;
+        let (mut jl, mut jr) = (self.robot.jacobian_buffer(), self.robot.jacobian_buffer());
+        if jacobian {
+            self.robot.pad_jacobian(&ws, Side::Left, &mut jl);
+            self.robot.pad_jacobian(&ws, Side::Right, &mut jr);
+        }
+        let tag = sqp::Tag {
+            family: Family::BoxPosition as u16,
+            node: 1,
+        };
+        for i in 0..3 {
+            let v = c[i] - self.goal[i] - x[d + i];
+            if jacobian {
+                let entries: Vec<(usize, f64)> = (0..d)
+                    .map(|j| (j, 0.5 * (jl[(i, j)] + jr[(i, j)])))
+                    .filter(|e| e.1 != 0.0)
+                    .chain([(d + i, -1.0)])
+                    .collect();
+                out.eq.push(v, tag, entries);
+            } else {
+                out.eq.push(v, tag, std::iter::empty());
+            }
+        }
+    }
+}
+
 /// 1-based node number of a row tag (a midpoint row reports the segment's
 /// first node).
 fn node_number(tag_node: u32) -> usize {
@@ -320,17 +404,27 @@ pub fn plan(
         let q_goal = match (centre, joints) {
             (_, Some(q)) => q.clone(),
             (Some(c), None) if mode == Mode::Exact => {
-                // The paper's constraint set leaves ~1 DOF: find the closest
-                // box position it reaches (box-centre rows scaled by 0.01 so
-                // the ℓ1 merit gives way on them first), and fail precisely
-                // when that is not the requested one.
-                let scale = 0.01;
-                let mut setup = ik_setup(task, robot, &q_prev, Mode::Exact, grasp.clone());
-                setup.box_centre = Some((*c, scale));
-                let mut s = settings.clone();
-                s.max_penalty = s.max_penalty.min(1e4);
-                let (q, out) = solve_ik(setup, robot, &s);
+                // The paper's constraint set leaves ~1 DOF: find the box
+                // position it reaches closest to the goal (least squares, with
+                // the chain rows hard), and fail precisely when that is not
+                // the requested one.
+                let setup = ik_setup(task, robot, &q_prev, Mode::Exact, grasp.clone());
+                let mut closest = ClosestGoal {
+                    inner: Collocation::new(robot, setup),
+                    robot,
+                    goal: *c,
+                    q_ref: q_prev.clone(),
+                };
+                let mut x0 = q_prev.clone();
+                x0.extend([0.0; 3]);
+                robot.fk(&q_prev, &mut ws).expect("dimension");
+                let c0 = (robot.pad_pose(&ws, Side::Left).translation.vector
+                    + robot.pad_pose(&ws, Side::Right).translation.vector)
+                    * 0.5;
+                x0[dof..].copy_from_slice((c0 - c).as_slice());
+                let out = sqp::solve(&mut closest, &x0, settings, |_| {});
                 iterations += out.iterations;
+                let q = out.x[..dof].to_vec();
                 robot.fk(&q, &mut ws).expect("dimension");
                 let reached = (robot.pad_pose(&ws, Side::Left).translation.vector
                     + robot.pad_pose(&ws, Side::Right).translation.vector)
@@ -416,6 +510,24 @@ pub fn plan(
                 ));
             }
             return Err(Error::Failed(msg));
+        }
+        // The fixed end nodes hold the same rows (goal joints given by the
+        // task, or a start that collides, would otherwise slip through).
+        let first_node = all_nodes.len() - 1;
+        for (k, q) in [(0usize, &q_prev), (task.nodes - 1, &q_goal)] {
+            let mut c = Constraints::default();
+            problem.node_rows(q, k, 0, false, &mut c);
+            if let Some((f, _, v)) = worst(&c.violations())
+                && v > settings.constraint_tol
+            {
+                return Err(Error::Failed(format!(
+                    "{name}: the {} configuration (node {}) violates {} by {v:.3e} {}",
+                    if k == 0 { "start" } else { "goal" },
+                    first_node + k + 1,
+                    f.name(),
+                    f.unit()
+                )));
+            }
         }
         total_cost += out.cost;
         let nodes = problem.nodes_from(&out.x);
