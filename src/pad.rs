@@ -7,6 +7,42 @@
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
+/// Which arm / pad.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Side {
+    Left,
+    Right,
+}
+
+impl Side {
+    /// Both, left first (the order of q, of the wire frame and of files).
+    pub const BOTH: [Side; 2] = [Side::Left, Side::Right];
+
+    /// Name used in files ("left", "right").
+    pub fn name(self) -> &'static str {
+        match self {
+            Side::Left => "left",
+            Side::Right => "right",
+        }
+    }
+
+    /// Index in the wire frame (0 left, 1 right).
+    pub fn index(self) -> usize {
+        match self {
+            Side::Left => 0,
+            Side::Right => 1,
+        }
+    }
+
+    pub fn from_name(s: &str) -> Option<Self> {
+        match s {
+            "left" => Some(Side::Left),
+            "right" => Some(Side::Right),
+            _ => None,
+        }
+    }
+}
+
 /// Load cells on a circle inside the pad, equally spaced.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

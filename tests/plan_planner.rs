@@ -56,6 +56,21 @@ fn every_bundled_task_converges_with_tight_node_violation() {
 }
 
 #[test]
+fn peer_fixture_through_the_planner_reaches_the_peer_cost() {
+    // tasks/bench/peer_exp1.yaml through the whole pipeline: the paper's
+    // cost 4.074239 at N = 20 (CasADi + IPOPT), to 1e-5 relative. Its end
+    // nodes are the peer's rounded joint values (rows met to ~1e-6 only).
+    let (p, _) = plan_file(&root().join("tasks/bench/peer_exp1.yaml"));
+    assert_eq!(p.solver.status, "converged");
+    assert!(
+        ((p.solver.cost - 4.074239) / 4.074239).abs() < 1e-5,
+        "cost {}",
+        p.solver.cost
+    );
+    assert!(p.solver.max_violation <= 1e-8);
+}
+
+#[test]
 fn planning_is_deterministic() {
     let (a, _) = plan_file(&root().join("tasks/exp1_horizontal.yaml"));
     let (b, _) = plan_file(&root().join("tasks/exp1_horizontal.yaml"));

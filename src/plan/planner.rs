@@ -42,6 +42,9 @@ pub struct Options {
 
 const IK_TOL: f64 = 1e-8;
 
+/// Largest row violation accepted at a fixed end node (see `plan`).
+const END_NODE_TOL: f64 = 1e-5;
+
 /// A leg's end: (field name, box centre target, or joint angles).
 type Waypoint = (String, Option<Vector3<f64>>, Option<Vec<f64>>);
 
@@ -513,12 +516,15 @@ pub fn plan(
         }
         // The fixed end nodes hold the same rows (goal joints given by the
         // task, or a start that collides, would otherwise slip through).
+        // Joint angles written in a file are rounded (6 decimals ≈ 5e-7 rad
+        // leaves residuals of ~1e-6), hence END_NODE_TOL; end nodes found by
+        // inverse kinematics meet constraint_tol anyway.
         let first_node = all_nodes.len() - 1;
         for (k, q) in [(0usize, &q_prev), (task.nodes - 1, &q_goal)] {
             let mut c = Constraints::default();
             problem.node_rows(q, k, 0, false, &mut c);
             if let Some((f, _, v)) = worst(&c.violations())
-                && v > settings.constraint_tol
+                && v > END_NODE_TOL.max(settings.constraint_tol)
             {
                 return Err(Error::Failed(format!(
                     "{name}: the {} configuration (node {}) violates {} by {v:.3e} {}",

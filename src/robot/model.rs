@@ -11,31 +11,7 @@ use super::kinematics::{Frames, Kinematics, Tree};
 use super::{Error, urdf};
 use crate::pad::PadGeometry;
 
-/// Which arm.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Side {
-    Left,
-    Right,
-}
-
-impl Side {
-    pub const BOTH: [Side; 2] = [Side::Left, Side::Right];
-
-    /// "left" or "right".
-    pub fn name(self) -> &'static str {
-        match self {
-            Side::Left => "left",
-            Side::Right => "right",
-        }
-    }
-
-    fn index(self) -> usize {
-        match self {
-            Side::Left => 0,
-            Side::Right => 1,
-        }
-    }
-}
+pub use crate::pad::Side;
 
 /// One arm of the loaded robot.
 #[derive(Debug, Clone)]

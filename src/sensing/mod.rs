@@ -29,38 +29,5 @@ pub use model::{BiasKernel, PadLoad, PadSensorModel, SensorParams};
 pub use reading::{Calibration, CalibrationFileError, PadCalibration, PadReading};
 pub use wire::{Decoder, DecoderStats, Frame};
 
-/// Which pad.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub enum Side {
-    Left,
-    Right,
-}
-
-impl Side {
-    /// Both pads, in wire order.
-    pub const BOTH: [Side; 2] = [Side::Left, Side::Right];
-
-    /// Name used in files ("left", "right").
-    pub fn name(self) -> &'static str {
-        match self {
-            Side::Left => "left",
-            Side::Right => "right",
-        }
-    }
-
-    /// Index in the wire frame (0 left, 1 right).
-    pub fn index(self) -> usize {
-        match self {
-            Side::Left => 0,
-            Side::Right => 1,
-        }
-    }
-
-    pub fn from_name(s: &str) -> Option<Self> {
-        match s {
-            "left" => Some(Side::Left),
-            "right" => Some(Side::Right),
-            _ => None,
-        }
-    }
-}
+/// Which pad (shared with the robot model: `crate::pad::Side`).
+pub use crate::pad::Side;
