@@ -553,44 +553,90 @@ fn shift_linearisation(con: &Constraints, trial: &Constraints, p: &[f64]) -> Con
 }
 
 /// The QP with the linearised equalities only (no bounds, inequalities or
-/// cones): min ½pᵀHp + gᵀp s.t. h + Jp = 0.
+/// cones): min ½pᵀHp + gᵀp s.t. h + Jp = 0, i.e. one Newton step, solved
+/// directly from its KKT system [H Jᵀ; J 0][p; λ] = [−g; −h] by a sparse
+/// LDLᵀ (Clarabel's QDLDL, with a small static regularisation removed again
+/// by iterative refinement). Returns (p, λ), or None when the system is
+/// singular or the refined residual stays large.
 fn solve_equality_qp(
     hess: &[(usize, usize, f64)],
     grad: &[f64],
     con: &Constraints,
 ) -> Option<(Vec<f64>, Vec<f64>)> {
+    use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettings};
+    const DELTA: f64 = 1e-9;
     let n = grad.len();
-    let (mut pi, mut pj, mut pv) = (Vec::new(), Vec::new(), Vec::new());
+    let m = con.eq.len();
+    let dim = n + m;
+    // Upper triangle of K (regularised): H (+0 on its diagonal so every
+    // diagonal entry exists), Jᵀ above the −δI block.
+    let (mut ki, mut kj, mut kv) = (Vec::new(), Vec::new(), Vec::new());
     for &(r, c, v) in hess {
-        pi.push(r);
-        pj.push(c);
-        pv.push(v);
+        ki.push(r);
+        kj.push(c);
+        kv.push(v);
     }
-    let p = CscMatrix::new_from_triplets(n, n, pi, pj, pv);
-    let (mut ai, mut aj, mut av) = (Vec::new(), Vec::new(), Vec::new());
-    let mut b = Vec::with_capacity(con.eq.len());
-    for i in 0..con.eq.len() {
+    for j in 0..n {
+        ki.push(j);
+        kj.push(j);
+        kv.push(0.0);
+    }
+    for i in 0..m {
         for (c, v) in con.eq.entries(i) {
-            ai.push(i);
-            aj.push(c);
-            av.push(v);
+            ki.push(c);
+            kj.push(n + i);
+            kv.push(v);
         }
-        b.push(-con.eq.value[i]);
+        ki.push(n + i);
+        kj.push(n + i);
+        kv.push(-DELTA);
     }
-    let a = CscMatrix::new_from_triplets(con.eq.len(), n, ai, aj, av);
-    let cones = if con.eq.is_empty() {
-        vec![]
-    } else {
-        vec![SupportedConeT::ZeroConeT(con.eq.len())]
+    let k = CscMatrix::new_from_triplets(dim, dim, ki.clone(), kj.clone(), kv.clone());
+    let settings = QDLDLSettings {
+        Dsigns: Some((0..dim).map(|i| if i < n { 1 } else { -1 }).collect()),
+        ..QDLDLSettings::default()
     };
-    solve_qp(&Qp {
-        p,
-        q: grad.to_vec(),
-        a,
-        b,
-        cones,
-        n,
-    })
+    let mut ldl = QDLDLFactorisation::new(&k, Some(settings)).ok()?;
+    let mut rhs: Vec<f64> = grad.iter().map(|g| -g).collect();
+    rhs.extend(con.eq.value.iter().map(|h| -h));
+    // K without the regularisation, as a symmetric product from the upper
+    // triangle, for the refinement residual.
+    let apply = |x: &[f64], out: &mut [f64]| {
+        out.fill(0.0);
+        for ((&r, &c), &v) in ki.iter().zip(&kj).zip(&kv) {
+            let v = if r == c && r >= n { 0.0 } else { v };
+            out[r] += v * x[c];
+            if r != c {
+                out[c] += v * x[r];
+            }
+        }
+    };
+    let mut x = rhs.clone();
+    ldl.solve(&mut x);
+    let mut kx = vec![0.0; dim];
+    let scale = rhs.iter().fold(1.0f64, |a, b| a.max(b.abs()));
+    for _ in 0..5 {
+        apply(&x, &mut kx);
+        let mut r: Vec<f64> = rhs.iter().zip(&kx).map(|(a, b)| a - b).collect();
+        let err = r.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+        if err <= 1e-13 * scale {
+            break;
+        }
+        ldl.solve(&mut r);
+        for (xi, ri) in x.iter_mut().zip(&r) {
+            *xi += ri;
+        }
+    }
+    apply(&x, &mut kx);
+    let err = rhs
+        .iter()
+        .zip(&kx)
+        .fold(0.0f64, |a, (r, k)| a.max((r - k).abs()));
+    if !x.iter().all(|v| v.is_finite()) || err > 1e-9 * scale {
+        return None;
+    }
+    let lambda = x.split_off(n);
+    Some((x, lambda))
 }
 
 /// Whether step p keeps the linearised inequalities and cones satisfied and
