@@ -11,10 +11,13 @@
 //! at least `improve_ratio` of the model's, and grows or shrinks the trust
 //! region. When the merit stops improving with constraints still violated
 //! the penalty μ grows. Once the largest violation is below 0.1, a step is
-//! first tried with the equalities imposed exactly (no slacks: a smaller QP,
-//! and quadratic convergence on the constraints, so the final violation
-//! reaches `constraint_tol`); the slack QP is the fallback when that QP is
-//! infeasible inside the trust region. A rejected step gets one
+//! first tried as a Newton step on the equalities alone (their KKT system
+//! solved by sparse LDLᵀ): when it respects the bounds, trust region,
+//! inequalities and cones it *is* the QP's solution. Otherwise the QP with
+//! the equalities imposed exactly (no slacks) is solved by Clarabel, and the
+//! slack QP is the fallback when that is infeasible inside the trust region.
+//! Exact equalities converge quadratically on the constraints, so the final
+//! violation reaches `constraint_tol`. A rejected step gets one
 //! second-order correction (against the Maratos effect) before the trust
 //! region shrinks. With the problem's Lagrangian curvature (see
 //! [`Problem::curvature`]) the iteration converges superlinearly.
