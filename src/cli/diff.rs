@@ -72,8 +72,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
     );
     if d.within(&tol) {
         println!(
-            "  same within tolerance (rad {}, m {}, N {})",
-            tol.rad, tol.m, tol.n
+            "  same within tolerance (rad {}, m {}, N {}, deg {}, s {})",
+            tol.rad, tol.m, tol.n, args.tol_deg, tol.s
         );
         Ok(())
     } else {
