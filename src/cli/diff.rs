@@ -35,6 +35,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
         ("--tol-rad", args.tol_rad),
         ("--tol-m", args.tol_m),
         ("--tol-n", args.tol_n),
+        ("--tol-deg", args.tol_deg),
+        ("--tol-s", args.tol_s),
     ] {
         if !(v.is_finite() && v >= 0.0) {
             return Err(CliError::input(format!("{name} must be >= 0, got {v}")));
