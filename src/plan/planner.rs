@@ -111,6 +111,38 @@ fn joints_from_map(
     Ok(q)
 }
 
+/// The collocation setup of one leg of `task` (its nodes, weights, mode and
+/// constraint settings).
+#[allow(clippy::too_many_arguments)]
+fn leg_setup(
+    task: &Task,
+    mode: Mode,
+    grasp: Grasp,
+    q_init: Vec<f64>,
+    q_goal: Vec<f64>,
+    weight_q: Vec<f64>,
+    weight_u: Vec<f64>,
+) -> Setup {
+    let c = &task.constraints;
+    Setup {
+        nodes: task.nodes,
+        q_init,
+        q_goal,
+        weight_q,
+        weight_u,
+        rest_smoothing: c.rest_smoothing,
+        mode,
+        grasp,
+        max_tilt: c.max_tilt_deg.to_radians(),
+        tilt_weight: c.tilt_weight,
+        collision_margin: c.collision.then_some(c.collision_margin),
+        collision_activation: 0.03,
+        pad_targets: None,
+        box_centre: None,
+        midpoints: c.midpoints,
+    }
+}
+
 /// A one-node problem (inverse kinematics) in the collocation machinery:
 /// three nodes with q_init = q_goal = q_ref, so the cost is ‖q − q_ref‖²
 /// (Q_q = 1, Q_u = 0) and only the middle node is free.
@@ -118,23 +150,18 @@ fn ik_setup(task: &Task, robot: &Robot, q_ref: &[f64], mode: Mode, grasp: Grasp)
     let dof = robot.dof();
     Setup {
         nodes: 3,
-        q_init: q_ref.to_vec(),
-        q_goal: q_ref.to_vec(),
-        weight_q: vec![1.0; dof],
-        weight_u: vec![0.0; dof],
         rest_smoothing: false,
-        mode,
-        grasp,
-        max_tilt: task.constraints.max_tilt_deg.to_radians(),
         tilt_weight: 0.0,
-        collision_margin: task
-            .constraints
-            .collision
-            .then_some(task.constraints.collision_margin),
-        collision_activation: 0.03,
-        pad_targets: None,
-        box_centre: None,
         midpoints: false,
+        ..leg_setup(
+            task,
+            mode,
+            grasp,
+            q_ref.to_vec(),
+            q_ref.to_vec(),
+            vec![1.0; dof],
+            vec![0.0; dof],
+        )
     }
 }
 
@@ -372,25 +399,16 @@ pub fn plan(
         ));
     }
 
-    let base_setup = |q_init: Vec<f64>, q_goal: Vec<f64>| Setup {
-        nodes: task.nodes,
-        q_init,
-        q_goal,
-        weight_q: weight_q.clone(),
-        weight_u: weight_u.clone(),
-        rest_smoothing: task.constraints.rest_smoothing,
-        mode,
-        grasp: grasp.clone(),
-        max_tilt: task.constraints.max_tilt_deg.to_radians(),
-        tilt_weight: task.constraints.tilt_weight,
-        collision_margin: task
-            .constraints
-            .collision
-            .then_some(task.constraints.collision_margin),
-        collision_activation: 0.03,
-        pad_targets: None,
-        box_centre: None,
-        midpoints: task.constraints.midpoints,
+    let base_setup = |q_init: Vec<f64>, q_goal: Vec<f64>| {
+        leg_setup(
+            task,
+            mode,
+            grasp.clone(),
+            q_init,
+            q_goal,
+            weight_q.clone(),
+            weight_u.clone(),
+        )
     };
 
     let mut all_nodes: Vec<Vec<f64>> = vec![q_start.clone()];
