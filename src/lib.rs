@@ -9,6 +9,7 @@
 
 pub mod cli;
 pub mod contact;
+pub mod control;
 pub mod io;
 pub mod math;
 pub mod pad;
