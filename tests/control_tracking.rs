@@ -180,3 +180,48 @@ fn bad_command_is_refused_naming_the_field() {
             .contains("tracking.max_iterations")
     );
 }
+
+#[test]
+fn joint_limit_is_kept_by_the_inequality_path() {
+    // Put the joint the free solve moves most onto the bound it moves
+    // toward: the solve must keep q̃ inside the limits (Clarabel path) and
+    // still meet the hard rows if the remaining joints can, else report
+    // least squares.
+    let robot = nao();
+    let mut tr = Tracker::new(&robot, Settings::default()).unwrap();
+    let cmd = [
+        PadCommand {
+            ds: -0.002,
+            rotation: tilt(Vector2::new(1.0, 0.0), 3.0),
+        },
+        PadCommand {
+            ds: -0.002,
+            rotation: tilt(Vector2::new(0.0, 1.0), 3.0),
+        },
+    ];
+    let mut free = Vec::new();
+    tr.solve(&robot, &robot.home, &cmd, &mut free).unwrap();
+    let (j, d) = free
+        .iter()
+        .zip(&robot.home)
+        .map(|(a, b)| a - b)
+        .enumerate()
+        .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+        .unwrap();
+    let mut q0 = robot.home.clone();
+    q0[j] = if d > 0.0 {
+        robot.upper[j]
+    } else {
+        robot.lower[j]
+    };
+    let mut q = Vec::new();
+    let sol = tr.solve(&robot, &q0, &cmd, &mut q).unwrap();
+    assert!(sol.limits_active, "{sol:?}");
+    assert!(robot.within_limits(&q, 0.0));
+    assert!(
+        (sol.status == Status::Met && sol.hard_residual < 1e-9)
+            || sol.status == Status::LeastSquares,
+        "{sol:?}"
+    );
+    eprintln!("joint {j} at its bound: {sol:?}");
+}

@@ -171,6 +171,7 @@ pub struct Tracker {
     kkt: DMatrix<f64>,
     rhs: DVector<f64>,
     q: Vec<f64>,
+    q_prev: Vec<f64>,
 }
 
 impl Tracker {
@@ -198,6 +199,7 @@ impl Tracker {
             kkt: DMatrix::zeros(n + HARD, n + HARD),
             rhs: DVector::zeros(n + HARD),
             q: vec![0.0; n],
+            q_prev: vec![0.0; n],
         })
     }
 
@@ -254,9 +256,10 @@ impl Tracker {
         let mut relaxed = false;
         let mut limits_active = false;
         let mut iterations = 0;
+        self.linearise(robot, &targets)?;
         for _ in 0..self.settings.max_iterations {
-            self.linearise(robot, &targets)?;
             let hard = self.c_val.amax();
+            let merit0 = self.merit(q_node);
             let mut delta = if relaxed {
                 None
             } else {
@@ -289,19 +292,30 @@ impl Tracker {
             if big > self.settings.max_joint_step {
                 d *= self.settings.max_joint_step / big;
             }
-            for (qi, di) in self.q.iter_mut().zip(d.iter()) {
-                *qi += di;
-            }
-            // Round-off can leave a bound by ~1e-16: keep q̃ inside.
-            for ((qi, lo), hi) in self.q.iter_mut().zip(&robot.lower).zip(&robot.upper) {
-                *qi = qi.clamp(*lo, *hi);
+            // Backtracking on the merit (soft cost + ρ‖c‖₁); the trial
+            // point's linearisation is the next iteration's.
+            self.q_prev.clear();
+            self.q_prev.extend_from_slice(&self.q);
+            let mut alpha = 1.0;
+            loop {
+                for ((qi, q0), di) in self.q.iter_mut().zip(&self.q_prev).zip(d.iter()) {
+                    *qi = q0 + alpha * di;
+                }
+                // Round-off can leave a bound by ~1e-16: keep q̃ inside.
+                for ((qi, lo), hi) in self.q.iter_mut().zip(&robot.lower).zip(&robot.upper) {
+                    *qi = qi.clamp(*lo, *hi);
+                }
+                self.linearise(robot, &targets)?;
+                if self.merit(q_node) <= merit0 * (1.0 + 1e-12) + 1e-300 || alpha < 1.0 / 64.0 {
+                    break;
+                }
+                alpha *= 0.5;
             }
             iterations += 1;
-            if d.amax() <= self.settings.step_tolerance && hard <= self.settings.tolerance {
+            if alpha * d.amax() <= self.settings.step_tolerance && hard <= self.settings.tolerance {
                 break;
             }
         }
-        self.linearise(robot, &targets)?;
         let hard_residual = self.c_val.amax();
         let lateral_error = [0, 1, 3, 4]
             .iter()
@@ -322,6 +336,21 @@ impl Tracker {
             spin_error,
             limits_active,
         })
+    }
+
+    /// Merit of the current linearisation point: the weighted soft cost
+    /// plus `√weight_hard · ‖c‖₁` (an exact penalty for the hard rows).
+    fn merit(&self, q_node: &[f64]) -> f64 {
+        let soft: f64 = (0..SOFT).map(|k| self.w[k] * self.s_val[k].powi(2)).sum();
+        let joint: f64 = self
+            .q
+            .iter()
+            .zip(q_node)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+            * self.settings.weight_joint;
+        let hard: f64 = self.c_val.iter().map(|c| c.abs()).sum();
+        0.5 * (soft + joint) + self.settings.weight_hard.sqrt() * hard
     }
 
     /// Residuals and Jacobians of the hard and soft rows at `self.q`.
