@@ -15,5 +15,6 @@ pub mod pad;
 pub mod plan;
 pub mod robot;
 pub mod sensing;
+pub mod sim;
 pub mod task;
 pub mod yaml;

@@ -1,0 +1,423 @@
+//! Pad–box contact as a pressure field over the pad disk.
+//!
+//! **Model.** The pad's rubber face is an elastic (Winkler) foundation: at
+//! each quadrature point `x_q` of the pad disk (radius R) the pressure is
+//! `p_q = k · max(0, δ_q)`, `δ_q = (o − x_q) · n` the point's penetration
+//! behind the box face (face point `o`, outward normal `n`), and zero if the
+//! point lies outside the face's rectangle. Each point carries regularised
+//! Coulomb friction: on the pad `−μ p_q dA_q · v_t / max(|v_t|, v_reg)`,
+//! `v_t` the tangential (in-face) part of the pad point's velocity relative
+//! to the box point under it; its magnitude is never above `μ p_q dA_q` and
+//! it is continuous (linear) through zero slip velocity.
+//!
+//! **Quadrature** (contact-adapted polar Gauss). On a planar face the
+//! penetration is affine over the pad disk, `δ = d0 + |g| r cos(θ − φ)`,
+//! so along each ray from the pad centre the contact is one interval
+//! `[r_a, r_b] ⊂ [0, R]`, known exactly. Each ray carries `rings`
+//! Gauss–Legendre nodes on its own contact interval (the polar Jacobian `r`
+//! folded into the weights). The rays: `spokes` equally spaced angles (the
+//! trapezoid rule, spectrally accurate for periodic integrands) when the
+//! pad centre is in contact; otherwise `spokes` Gauss–Legendre angles over
+//! the arc `|θ − φ| < γ = acos(−d0 / (|g| R))` of rays that reach contact.
+//! So every point lies in contact however thin the rim crescent of a
+//! tipped pad is, and the cost is a fixed `rings × spokes` points (default
+//! 8 × 24 = 192). In full contact the rule integrates `r^m cos(jθ)` exactly
+//! for `m ≤ 2·rings − 2`, `|j| < spokes`: the flat-pad closed forms hold to
+//! rounding. A finite face rectangle clips points individually (not the
+//! rays), so a pad hanging over a face edge is integrated less accurately.
+//!
+//! **Load cells.** The contact plate rests on the pad's three cells; the
+//! per-point load is the component of the box's force on the plate along
+//! the pad's −z (compression positive). Rigid-plate statics sends the load
+//! at `x_q` to cell `i` in the barycentric share `β_i(x_q)`; the shares are
+//! precomputed per point. The plate is taken in the cells' plane (the
+//! moment of friction about the cell plane through the plate thickness is
+//! neglected). For the sensing model's biased load paths use
+//! [`ContactResult::point_loads`] with
+//! `PadSensorModel::cell_forces_distributed` (or [`ContactModel::raw_counts`]).
+
+use nalgebra::{Isometry3, Matrix3, Vector2, Vector3};
+use rand::Rng;
+
+use super::{BodyVelocity, SimError, param};
+use crate::contact::wrench::gauss_legendre;
+use crate::pad::PadGeometry;
+use crate::sensing::model::{PadSensorModel, three_cells};
+
+/// Regularised Coulomb friction on the pad at one point: `−F_max · v_t /
+/// max(|v_t|, v_reg)` with `F_max = μ p dA`, `v_t` the point's tangential
+/// slip velocity (pad relative to box) and `speed = |v_t|`. Its magnitude is
+/// `F_max · min(1, |v_t| / v_reg)`: bounded by `F_max`, linear (viscous)
+/// below `v_reg`, hence continuous through zero slip.
+#[inline]
+pub fn friction_on_pad(f_max: f64, vt: &Vector3<f64>, speed: f64, v_reg: f64) -> Vector3<f64> {
+    -vt * (f_max / speed.max(v_reg))
+}
+
+/// Contact parameters (one `Default` per field documented).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ContactParams {
+    /// Foundation stiffness k, Pa/m = N/m³ (default 1.5e9: the pad's
+    /// rubber layer E/t with E ≈ 3 MPa soft rubber and t ≈ 2 mm; an
+    /// estimate, the paper gives no figure). Flat, 2 N → 0.87 µm.
+    pub stiffness: f64,
+    /// Coulomb friction coefficient μ, pad rubber on the box (default 0.8).
+    pub friction: f64,
+    /// Regularisation velocity v_reg, m/s (default 1e-3): below it the
+    /// friction grows linearly with slip (viscous creep of 1 mm/s at the
+    /// Coulomb limit).
+    pub slip_velocity: f64,
+    /// Gauss–Legendre nodes in radius (default 8, 1..=80).
+    pub rings: usize,
+    /// Rays (angles) of the rule (default 24, 3..=80).
+    pub spokes: usize,
+}
+
+impl Default for ContactParams {
+    fn default() -> Self {
+        Self {
+            stiffness: 1.5e9,
+            friction: 0.8,
+            slip_velocity: 1e-3,
+            rings: 8,
+            spokes: 24,
+        }
+    }
+}
+
+impl ContactParams {
+    /// Check every field; the error names it.
+    pub fn validate(&self) -> Result<(), SimError> {
+        let pos = |v: f64| v.is_finite() && v > 0.0;
+        if !pos(self.stiffness) {
+            return param(
+                "stiffness",
+                format!("must be > 0 N/m³, got {}", self.stiffness),
+            );
+        }
+        if !(self.friction.is_finite() && self.friction >= 0.0) {
+            return param("friction", format!("must be >= 0, got {}", self.friction));
+        }
+        if !pos(self.slip_velocity) {
+            return param(
+                "slip_velocity",
+                format!("must be > 0 m/s, got {}", self.slip_velocity),
+            );
+        }
+        if !(1..=80).contains(&self.rings) {
+            return param("rings", format!("must be in 1..=80, got {}", self.rings));
+        }
+        if !(3..=80).contains(&self.spokes) {
+            return param("spokes", format!("must be in 3..=80, got {}", self.spokes));
+        }
+        Ok(())
+    }
+}
+
+/// The box face a pad presses on: `pose` maps face coordinates to world,
+/// its origin on the face, +z the face's outward normal, x/y in the face;
+/// the face is the rectangle |x| ≤ `half_extents.x`, |y| ≤ `half_extents.y`
+/// (use infinities for an unbounded plane).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FacePlane {
+    pub pose: Isometry3<f64>,
+    pub half_extents: Vector2<f64>,
+}
+
+impl FacePlane {
+    /// An unbounded plane.
+    pub fn unbounded(pose: Isometry3<f64>) -> Self {
+        Self {
+            pose,
+            half_extents: Vector2::new(f64::INFINITY, f64::INFINITY),
+        }
+    }
+
+    /// Outward normal, world.
+    pub fn normal(&self) -> Vector3<f64> {
+        self.pose.rotation * Vector3::z()
+    }
+}
+
+/// Everything one contact evaluation produces.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ContactResult {
+    /// Total force the pad exerts on the box, N, world (the pad receives
+    /// the opposite).
+    pub force_on_box: Vector3<f64>,
+    /// Total moment the pad exerts on the box about `moment_point`, N·m,
+    /// world.
+    pub moment_on_box: Vector3<f64>,
+    /// The point the moment is taken about: the pad frame origin, world.
+    pub moment_point: Vector3<f64>,
+    /// Quadrature points of this evaluation, pad frame, m (the rule adapts
+    /// to the contact region, see the module documentation).
+    pub points: Vec<Vector2<f64>>,
+    /// Pressure at each point, Pa (0 outside contact).
+    pub pressures: Vec<f64>,
+    /// Load at each quadrature point along the pad's −z (compression
+    /// positive), N: what the contact plate passes to the cells.
+    pub loads: Vec<f64>,
+    /// Σ loads, N.
+    pub normal_force: f64,
+    /// Centre of pressure of `loads` in the pad frame, m (None without
+    /// contact).
+    pub cop: Option<Vector2<f64>>,
+    /// Forces the three cells carry by rigid-plate statics, N.
+    pub cell_forces: [f64; 3],
+    /// Number of quadrature points in contact.
+    pub active_points: usize,
+}
+
+impl ContactResult {
+    /// Moment on the box about the world point `c`, N·m.
+    pub fn moment_on_box_about(&self, c: &Vector3<f64>) -> Vector3<f64> {
+        self.moment_on_box + (self.moment_point - c).cross(&self.force_on_box)
+    }
+
+    /// Moment on the pad about `c` (the opposite of the box's), N·m.
+    pub fn moment_on_pad_about(&self, c: &Vector3<f64>) -> Vector3<f64> {
+        -self.moment_on_box_about(c)
+    }
+}
+
+/// One pad's contact model: the quadrature, the parameters and the
+/// load-cell statics of its geometry.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ContactModel {
+    pub params: ContactParams,
+    pub radius: f64,
+    /// Nominal cell positions, pad frame, m.
+    pub cells: [Vector2<f64>; 3],
+    /// Inverse of the statics matrix [1 1 1; s_x; s_y]: barycentric shares
+    /// β(p) = inv · (1, p_x, p_y).
+    statics_inv: Matrix3<f64>,
+}
+
+impl ContactModel {
+    pub fn new(geometry: &PadGeometry, params: ContactParams) -> Result<Self, SimError> {
+        geometry.validate().map_err(|reason| SimError::Param {
+            field: "pad",
+            reason,
+        })?;
+        params.validate()?;
+        let cells = three_cells(geometry)?;
+        let m = Matrix3::new(
+            1.0, 1.0, 1.0, cells[0].x, cells[1].x, cells[2].x, cells[0].y, cells[1].y, cells[2].y,
+        );
+        let inv = m.try_inverse().ok_or(SimError::Param {
+            field: "pad.load_cells",
+            reason: "cells are collinear".into(),
+        })?;
+        Ok(Self {
+            params,
+            radius: geometry.radius,
+            cells,
+            statics_inv: inv,
+        })
+    }
+
+    /// Evaluate the contact into a fresh result.
+    pub fn evaluate(
+        &self,
+        pad_pose: &Isometry3<f64>,
+        pad_velocity: &BodyVelocity,
+        face: &FacePlane,
+        box_velocity: &BodyVelocity,
+    ) -> ContactResult {
+        let mut out = ContactResult::default();
+        self.evaluate_into(pad_pose, pad_velocity, face, box_velocity, &mut out);
+        out
+    }
+
+    /// Evaluate the contact, reusing `out`'s buffers (no allocation after
+    /// the first call).
+    pub fn evaluate_into(
+        &self,
+        pad_pose: &Isometry3<f64>,
+        pad_velocity: &BodyVelocity,
+        face: &FacePlane,
+        box_velocity: &BodyVelocity,
+        out: &mut ContactResult,
+    ) {
+        let rot = pad_pose.rotation.to_rotation_matrix();
+        let rm = rot.matrix();
+        let ex: Vector3<f64> = rm.column(0).into();
+        let ey: Vector3<f64> = rm.column(1).into();
+        let ez: Vector3<f64> = rm.column(2).into();
+        let origin = pad_pose.translation.vector;
+        let frot = face.pose.rotation.to_rotation_matrix();
+        let fm = frot.matrix();
+        let fx: Vector3<f64> = fm.column(0).into();
+        let fy: Vector3<f64> = fm.column(1).into();
+        let n: Vector3<f64> = fm.column(2).into();
+        let fo = face.pose.translation.vector;
+        let bounded = face.half_extents.x.is_finite() || face.half_extents.y.is_finite();
+        let (k, mu, vreg) = (
+            self.params.stiffness,
+            self.params.friction,
+            self.params.slip_velocity,
+        );
+        let mut force = Vector3::zeros();
+        let mut moment = Vector3::zeros();
+        let mut cells = [0.0; 3];
+        let mut n_sum = 0.0;
+        let mut cop = Vector2::zeros();
+        let mut active = 0;
+        let radius = self.radius;
+        // Penetration is affine over the pad disk:
+        // δ(p) = d0 − p_x (e_x·n) − p_y (e_y·n) = d0 + |g| r cos(θ − φ).
+        let d0 = (fo - origin).dot(&n);
+        let (gx, gy) = (-ex.dot(&n), -ey.dot(&n));
+        let gm = gx.hypot(gy);
+        let phi = gy.atan2(gx);
+        let rings = self.params.rings;
+        let spokes = self.params.spokes;
+        let (gl_x, gl_w) = gauss_legendre(rings);
+        let (ga_x, ga_w) = gauss_legendre(spokes);
+        // Angular rule: the whole circle (periodic trapezoid) when the
+        // centre is in contact, else Gauss–Legendre over the arc of rays
+        // that reach positive penetration, |θ − φ| < γ.
+        let arc = if d0 > 0.0 {
+            None
+        } else if gm * radius > -d0 {
+            Some((-d0 / (gm * radius)).clamp(-1.0, 1.0).acos())
+        } else {
+            out.points.clear();
+            self.finish(out, force, moment, origin, n_sum, cop, cells, active);
+            return;
+        };
+        let n_pts = rings * spokes;
+        out.points.clear();
+        out.points.resize(n_pts, Vector2::zeros());
+        out.pressures.clear();
+        out.pressures.resize(n_pts, 0.0);
+        out.loads.clear();
+        out.loads.resize(n_pts, 0.0);
+        let mut q = 0;
+        for j in 0..spokes {
+            let (theta, wth) = match arc {
+                None => (
+                    phi + std::f64::consts::TAU * (j as f64 + 0.5) / spokes as f64,
+                    std::f64::consts::TAU / spokes as f64,
+                ),
+                Some(g) => (phi + g * ga_x[j], g * ga_w[j]),
+            };
+            let (sn, cs) = theta.sin_cos();
+            // Along the ray δ(r) = d0 + s r, s = |g| cos(θ − φ): contact
+            // where that is positive, clipped to [0, R].
+            let slope = gx * cs + gy * sn;
+            let (ra, rb) = if d0 > 0.0 {
+                if slope < 0.0 {
+                    (0.0, (-d0 / slope).min(radius))
+                } else {
+                    (0.0, radius)
+                }
+            } else if slope > 0.0 {
+                ((-d0 / slope).min(radius), radius)
+            } else {
+                (radius, radius)
+            };
+            let half = 0.5 * (rb - ra);
+            if half <= 0.0 {
+                q += rings;
+                continue;
+            }
+            for (xi, wi) in gl_x.iter().zip(gl_w) {
+                let r = ra + half * (xi + 1.0);
+                let w = wth * half * wi * r;
+                let p = Vector2::new(r * cs, r * sn);
+                out.points[q] = p;
+                let delta = d0 + slope * r;
+                if delta <= 0.0 {
+                    q += 1;
+                    continue;
+                }
+                let arm = ex * p.x + ey * p.y;
+                let x = origin + arm;
+                if bounded {
+                    let rel = x - fo;
+                    if rel.dot(&fx).abs() > face.half_extents.x
+                        || rel.dot(&fy).abs() > face.half_extents.y
+                    {
+                        q += 1;
+                        continue;
+                    }
+                }
+                let pressure = k * delta;
+                let fnorm = pressure * w;
+                let v = pad_velocity.at(&x) - box_velocity.at(&x);
+                let vt = v - n * v.dot(&n);
+                let s = vt.norm();
+                // Force on the box at x: pushed in (−n), dragged along the
+                // pad's relative slip.
+                let f = -n * fnorm - friction_on_pad(mu * fnorm, &vt, s, vreg);
+                force += f;
+                moment += arm.cross(&f);
+                let load = f.dot(&ez);
+                out.pressures[q] = pressure;
+                out.loads[q] = load;
+                let b = self.statics_inv * Vector3::new(1.0, p.x, p.y);
+                for i in 0..3 {
+                    cells[i] += load * b[i];
+                }
+                n_sum += load;
+                cop += p * load;
+                active += 1;
+                q += 1;
+            }
+        }
+        self.finish(out, force, moment, origin, n_sum, cop, cells, active);
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn finish(
+        &self,
+        out: &mut ContactResult,
+        force: Vector3<f64>,
+        moment: Vector3<f64>,
+        origin: Vector3<f64>,
+        n_sum: f64,
+        cop: Vector2<f64>,
+        cells: [f64; 3],
+        active: usize,
+    ) {
+        out.force_on_box = force;
+        out.moment_on_box = moment;
+        out.moment_point = origin;
+        out.normal_force = n_sum;
+        out.cop = (active > 0 && n_sum > 0.0).then(|| cop / n_sum);
+        out.cell_forces = cells;
+        out.active_points = active;
+        if active == 0 {
+            out.pressures.clear();
+            out.loads.clear();
+            out.points.clear();
+        }
+    }
+
+    /// The per-point loads as `(position in the pad frame m, load N)` for
+    /// the points in contact, the input of
+    /// `PadSensorModel::cell_forces_distributed`.
+    pub fn point_loads(&self, result: &ContactResult) -> Vec<(Vector2<f64>, f64)> {
+        result
+            .points
+            .iter()
+            .zip(&result.loads)
+            .filter(|(_, l)| **l != 0.0)
+            .map(|(p, l)| (*p, *l))
+            .collect()
+    }
+
+    /// Raw HX711 counts of the pad's cells under this contact, through the
+    /// sensing model's load paths (bias) and transduction (noise from `rng`).
+    pub fn raw_counts(
+        &self,
+        result: &ContactResult,
+        sensor: &PadSensorModel,
+        rng: &mut impl Rng,
+    ) -> [i32; 3] {
+        let carried = sensor.cell_forces_distributed(&self.point_loads(result));
+        sensor.raw_counts_from_carried(&carried, rng)
+    }
+}
