@@ -1,0 +1,145 @@
+//! Simulator physics core speed: one pad–box contact evaluation (flat full
+//! contact while sliding, and a pad tipped 10° onto its rim) and one
+//! compliant-mount solve (10° misaligned pad pressed to 2 N, cold and
+//! warm-started from the previous step's tilt).
+//!
+//! Run: `cargo bench --bench sim`.
+
+use std::f64::consts::PI;
+
+use divan::black_box;
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector2, Vector3};
+use padgrip::pad::PadGeometry;
+use padgrip::sim::BodyVelocity;
+use padgrip::sim::contact::{ContactModel, ContactParams, ContactResult, FacePlane};
+use padgrip::sim::mount::{Mount, MountParams};
+
+fn main() {
+    divan::main();
+}
+
+fn pose(depth: f64, tip: f64) -> Isometry3<f64> {
+    let down = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), PI);
+    let t = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), tip);
+    Isometry3::from_parts(Translation3::new(0.0, 0.0, -depth), down * t)
+}
+
+fn model() -> ContactModel {
+    ContactModel::new(&PadGeometry::default(), ContactParams::default()).unwrap()
+}
+
+fn sliding() -> BodyVelocity {
+    BodyVelocity {
+        point: Vector3::zeros(),
+        linear: Vector3::new(0.01, 0.002, 0.0),
+        angular: Vector3::new(0.0, 0.0, 0.3),
+    }
+}
+
+#[divan::bench]
+fn contact_flat(b: divan::Bencher) {
+    let m = model();
+    let face = FacePlane::unbounded(Isometry3::identity());
+    let p = pose(1e-6, 0.0);
+    let v = sliding();
+    let mut out = ContactResult::default();
+    b.bench_local(|| {
+        m.evaluate_into(black_box(&p), &v, &face, &BodyVelocity::zero(), &mut out);
+        black_box(out.normal_force)
+    });
+}
+
+#[divan::bench]
+fn contact_tipped_rim(b: divan::Bencher) {
+    let m = model();
+    let face = FacePlane::unbounded(Isometry3::identity());
+    // Pressed to 2 N at 10° tip (the rim crescent of the tests).
+    let tip = 10f64.to_radians();
+    let depth = bisect(|d| {
+        m.evaluate(
+            &pose(d, tip),
+            &BodyVelocity::zero(),
+            &face,
+            &BodyVelocity::zero(),
+        )
+        .normal_force
+    });
+    let p = pose(depth, tip);
+    let v = sliding();
+    let mut out = ContactResult::default();
+    b.bench_local(|| {
+        m.evaluate_into(black_box(&p), &v, &face, &BodyVelocity::zero(), &mut out);
+        black_box(out.normal_force)
+    });
+}
+
+/// Depth at which `force(depth)` (increasing) reaches 2 N.
+fn bisect(mut force: impl FnMut(f64) -> f64) -> f64 {
+    let (mut lo, mut hi) = (-0.02, 0.02);
+    for _ in 0..80 {
+        let mid = 0.5 * (lo + hi);
+        if force(mid) < 2.0 { lo = mid } else { hi = mid }
+    }
+    let d = 0.5 * (lo + hi);
+    assert!((force(d) - 2.0).abs() < 1e-3);
+    d
+}
+
+fn mount_setup() -> (ContactModel, Mount, FacePlane, Isometry3<f64>) {
+    let m = model();
+    let mount = Mount::new(MountParams::from_geometry(&PadGeometry::default())).unwrap();
+    let face = FacePlane::unbounded(Isometry3::identity());
+    // Nominal pad 10° misaligned, pressed to 2 N on the mount (as in
+    // tests/sim_mount.rs).
+    let mis = 10f64.to_radians();
+    let z = BodyVelocity::zero();
+    let mut out = ContactResult::default();
+    let depth = bisect(|d| {
+        let s = mount.solve_contact(
+            &pose(d, mis),
+            &z,
+            &m,
+            &face,
+            &z,
+            &Vector2::zeros(),
+            &mut out,
+        );
+        assert!(s.converged);
+        out.normal_force
+    });
+    let hand = pose(depth, mis);
+    (m, mount, face, hand)
+}
+
+#[divan::bench]
+fn mount_solve_cold(b: divan::Bencher) {
+    let (m, mount, face, hand) = mount_setup();
+    let z = BodyVelocity::zero();
+    let mut out = ContactResult::default();
+    b.bench_local(|| {
+        let s = mount.solve_contact(
+            black_box(&hand),
+            &z,
+            &m,
+            &face,
+            &z,
+            &Vector2::zeros(),
+            &mut out,
+        );
+        black_box(s.tilt)
+    });
+}
+
+#[divan::bench]
+fn mount_solve_warm(b: divan::Bencher) {
+    let (m, mount, face, hand) = mount_setup();
+    let z = BodyVelocity::zero();
+    let mut out = ContactResult::default();
+    let sol = mount.solve_contact(&hand, &z, &m, &face, &z, &Vector2::zeros(), &mut out);
+    // The hand moved 1 µm deeper since the last step (1 mm/s at 1 kHz).
+    let hand2 = Translation3::new(0.0, 0.0, -1e-6) * hand;
+    b.bench_local(|| {
+        let s = mount.solve_contact(black_box(&hand2), &z, &m, &face, &z, &sol.tilt, &mut out);
+        black_box(s.tilt)
+    });
+}
