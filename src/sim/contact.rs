@@ -271,6 +271,12 @@ impl ContactModel {
         let (gx, gy) = (-ex.dot(&n), -ey.dot(&n));
         let gm = gx.hypot(gy);
         let phi = gy.atan2(gx);
+        // Relative velocity field (pad − box): v(x) = c + w × x.
+        let w_rel = pad_velocity.angular - box_velocity.angular;
+        let c_rel = pad_velocity.linear
+            - pad_velocity.angular.cross(&pad_velocity.point)
+            - box_velocity.linear
+            + box_velocity.angular.cross(&box_velocity.point);
         let rings = self.params.rings;
         let spokes = self.params.spokes;
         let (gl_x, gl_w) = gauss_legendre(rings);
@@ -346,7 +352,7 @@ impl ContactModel {
                 }
                 let pressure = k * delta;
                 let fnorm = pressure * w;
-                let v = pad_velocity.at(&x) - box_velocity.at(&x);
+                let v = c_rel + w_rel.cross(&x);
                 let vt = v - n * v.dot(&n);
                 let s = vt.norm();
                 // Force on the box at x: pushed in (−n), dragged along the

@@ -14,7 +14,7 @@
 //! mount settles (quasi-statically: the pad's inertia and the tilt rate's
 //! effect on friction are neglected) where `g(θ) = τ_c(θ) − K θ = 0`, or on
 //! a stop `|θ_j| = limit` that `g_j` presses against. Solved by projected
-//! Newton on `g` with a finite-difference Jacobian (central, 1e-6 rad),
+//! Newton on `g` with a finite-difference Jacobian (forward, 1e-7 rad),
 //! steps capped at 0.05 rad and halved while `|g|` does not decrease,
 //! warm-started from the previous step's tilt.
 
@@ -198,14 +198,14 @@ impl Mount {
         let mut res = free_norm(&g, &act);
         while res > p.tolerance && iterations < p.max_iterations {
             iterations += 1;
-            let h = 1e-6;
+            // Forward differences (g at t is known): two contact
+            // evaluations per Jacobian.
+            let h = 1e-7;
             let mut jac = Matrix2::zeros();
             for j in 0..2 {
                 let mut tp = t;
-                let mut tm = t;
                 tp[j] += h;
-                tm[j] -= h;
-                let col = (g_of(&tp) - g_of(&tm)) / (2.0 * h);
+                let col = (g_of(&tp) - g) / h;
                 jac.set_column(j, &col);
             }
             // Newton on the free axes only.
