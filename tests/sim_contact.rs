@@ -201,6 +201,24 @@ fn tipped_pad_loses_most_torsion_and_cop_moves_to_rim() {
         assert!((r.normal_force - n).abs() < 1e-6);
         out.push((t, cop));
     }
+    // Spun about the pad *centre* instead, the crescent slides at ≈ ω R:
+    // the moment about the centre is ≈ μ N |CoP| (a force at a lever arm,
+    // not torsional resistance).
+    let pose = pad_pose(depth_for(&m, tip, n), tip);
+    let centre = pose.translation.vector;
+    let r = m.evaluate(
+        &pose,
+        &spin_about(centre, 2.0),
+        &face(),
+        &BodyVelocity::zero(),
+    );
+    let about_centre = -r.moment_on_box_about(&centre).z;
+    println!(
+        "tipped 10°, spun about the centre: {:.4e} N·m = {:.3} μ N R",
+        about_centre,
+        about_centre / (mu * n * R)
+    );
+    assert!(about_centre > 0.9 * mu * n * R);
     let (t, cop) = out[0];
     let (t_ref, cop_ref) = out[1];
     // Measured: 0.157 of the flat value (k = 1.5e9 N/m³, μ = 0.8).
