@@ -92,6 +92,9 @@ fn press(n: f64, mis: f64, compliant: bool) -> Pressed {
         if compliant {
             let s = m.solve_contact(&hand, &z, &c, &face, &z, &Vector2::zeros(), &mut res);
             assert!(s.converged, "mount did not converge: {s:?}");
+            // The returned contact is the one at the solution's pad pose.
+            let fresh = c.evaluate(&s.pad_pose, &z, &face, &z);
+            assert_eq!(fresh.normal_force, res.normal_force);
             (s.pad_pose, s.tilt, res.normal_force, res.cop)
         } else {
             c.evaluate_into(&hand, &z, &face, &z, &mut res);

@@ -156,11 +156,13 @@ impl Mount {
         result: &mut ContactResult,
     ) -> MountSolution {
         let pivot = self.pivot(hand);
-        let sol = self.solve_with(hand, initial_tilt, |pose| {
+        let (sol, last_at_solution) = self.solve_inner(hand, initial_tilt, |pose| {
             contact.evaluate_into(pose, hand_velocity, face, box_velocity, result);
             result.moment_on_pad_about(&pivot)
         });
-        contact.evaluate_into(&sol.pad_pose, hand_velocity, face, box_velocity, result);
+        if !last_at_solution {
+            contact.evaluate_into(&sol.pad_pose, hand_velocity, face, box_velocity, result);
+        }
         sol
     }
 
@@ -170,8 +172,19 @@ impl Mount {
         &self,
         hand: &Isometry3<f64>,
         initial_tilt: &Vector2<f64>,
-        mut moment_on_pad: impl FnMut(&Isometry3<f64>) -> Vector3<f64>,
+        moment_on_pad: impl FnMut(&Isometry3<f64>) -> Vector3<f64>,
     ) -> MountSolution {
+        self.solve_inner(hand, initial_tilt, moment_on_pad).0
+    }
+
+    /// The solve; the flag says whether the last call of `moment_on_pad`
+    /// was at the returned tilt (so its side effects describe the solution).
+    fn solve_inner(
+        &self,
+        hand: &Isometry3<f64>,
+        initial_tilt: &Vector2<f64>,
+        mut moment_on_pad: impl FnMut(&Isometry3<f64>) -> Vector3<f64>,
+    ) -> (MountSolution, bool) {
         let p = &self.params;
         let lim = p.limit;
         let mut g_of = |t: &Vector2<f64>| -> Vector2<f64> {
@@ -194,6 +207,7 @@ impl Mount {
                 .sqrt()
         };
         let mut iterations = 0;
+        let mut last_at_solution = true;
         let mut act = active(&t, &g);
         let mut res = free_norm(&g, &act);
         while res > p.tolerance && iterations < p.max_iterations {
@@ -245,16 +259,18 @@ impl Mount {
                 step *= 0.5;
             }
             if !accepted {
+                last_at_solution = false;
                 break;
             }
         }
-        MountSolution {
+        let sol = MountSolution {
             tilt: t,
             pad_pose: self.pad_pose(hand, &t),
             at_stop: act,
             residual: res,
             iterations,
             converged: res <= p.tolerance,
-        }
+        };
+        (sol, last_at_solution)
     }
 }
