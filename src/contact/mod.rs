@@ -100,43 +100,7 @@ pub enum Error {
     PadsNotOpposed { angle_deg: f64, limit_deg: f64 },
 }
 
-/// Check `v` is finite.
-pub(crate) fn finite(field: &str, v: f64) -> Result<f64, Error> {
-    if v.is_finite() {
-        Ok(v)
-    } else {
-        Err(Error::NotFinite {
-            field: field.into(),
-            value: v,
-        })
-    }
-}
-
-/// Check `v` is finite and > 0.
-pub(crate) fn positive(field: &str, v: f64) -> Result<f64, Error> {
-    finite(field, v)?;
-    if v > 0.0 {
-        Ok(v)
-    } else {
-        Err(Error::NotPositive {
-            field: field.into(),
-            value: v,
-        })
-    }
-}
-
-/// Check `v` is finite and ≥ 0.
-pub(crate) fn non_negative(field: &str, v: f64) -> Result<f64, Error> {
-    finite(field, v)?;
-    if v >= 0.0 {
-        Ok(v)
-    } else {
-        Err(Error::Negative {
-            field: field.into(),
-            value: v,
-        })
-    }
-}
+crate::check::value_checks!(Error);
 
 /// Check a CoP is finite and strictly inside a pad of radius `radius`.
 pub(crate) fn cop_inside(field: &str, cop: &Vector2<f64>, radius: f64) -> Result<(), Error> {

@@ -40,40 +40,7 @@ pub enum Error {
     Command { field: String },
 }
 
-pub(crate) fn finite(field: &str, v: f64) -> Result<f64, Error> {
-    if v.is_finite() {
-        Ok(v)
-    } else {
-        Err(Error::NotFinite {
-            field: field.into(),
-            value: v,
-        })
-    }
-}
-
-pub(crate) fn positive(field: &str, v: f64) -> Result<f64, Error> {
-    finite(field, v)?;
-    if v > 0.0 {
-        Ok(v)
-    } else {
-        Err(Error::NotPositive {
-            field: field.into(),
-            value: v,
-        })
-    }
-}
-
-pub(crate) fn non_negative(field: &str, v: f64) -> Result<f64, Error> {
-    finite(field, v)?;
-    if v >= 0.0 {
-        Ok(v)
-    } else {
-        Err(Error::Negative {
-            field: field.into(),
-            value: v,
-        })
-    }
-}
+crate::check::value_checks!(Error);
 
 pub(crate) fn measured(field: &str, v: f64) -> Result<f64, Error> {
     if v.is_finite() {
