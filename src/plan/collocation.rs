@@ -677,7 +677,12 @@ impl Problem for Collocation<'_> {
         }
     }
 
-    fn curvature(&mut self, x: &[f64], m: &Multipliers) -> Vec<(usize, usize, f64)> {
+    fn curvature(
+        &mut self,
+        x: &[f64],
+        con: &Constraints,
+        m: &Multipliers,
+    ) -> Vec<(usize, usize, f64)> {
         // Block-diagonal (per node): forward differences of Σλ∇c over the
         // node's 10 joints, symmetrised and projected onto the PSD cone.
         let d = self.dof;
@@ -686,8 +691,8 @@ impl Problem for Collocation<'_> {
         let mut per_node: Vec<NodeMultipliers> = (0..self.setup.nodes)
             .map(|_| NodeMultipliers::default())
             .collect();
-        let mut con = Constraints::default();
-        self.constraints(x, false, &mut con);
+        // `con` is the linearisation at x the SQP just made: its row tags
+        // say which node each multiplier belongs to (no re-evaluation).
         if con.eq.len() != m.eq.len()
             || con.ineq.len() != m.ineq.len()
             || con.cones.len() != m.cone.len()

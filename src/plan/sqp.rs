@@ -159,10 +159,16 @@ pub trait Problem {
     /// Constraint values at x, with gradients when `jacobian` is true.
     fn constraints(&mut self, x: &[f64], jacobian: bool, out: &mut Constraints);
     /// Upper triangle (row ≤ col) of a positive semidefinite approximation
-    /// of the constraint curvature Σ λᵢ∇²cᵢ(x) for the multipliers `m`
-    /// (the Lagrangian Hessian is H + this). Default: none (Gauss-Newton-like
-    /// SQP, linear convergence on optimality).
-    fn curvature(&mut self, _x: &[f64], _m: &Multipliers) -> Vec<(usize, usize, f64)> {
+    /// of the constraint curvature Σ λᵢ∇²cᵢ(x) for the multipliers `m`, one
+    /// per row of `con` (the constraints at x, as the SQP just evaluated
+    /// them). The Lagrangian Hessian is H + this. Default: none
+    /// (Gauss-Newton-like SQP, linear convergence on optimality).
+    fn curvature(
+        &mut self,
+        _x: &[f64],
+        _con: &Constraints,
+        _m: &Multipliers,
+    ) -> Vec<(usize, usize, f64)> {
         Vec::new()
     }
 }
@@ -749,7 +755,7 @@ pub fn solve(
                 && m.ineq.len() == con.ineq.len()
                 && m.cone.len() == con.cones.len()
             {
-                hess.extend(problem.curvature(&x, m));
+                hess.extend(problem.curvature(&x, &con, m));
             }
             let cost = problem.cost(&x);
             let viol = con.l1_violation();
@@ -932,7 +938,12 @@ mod tests {
                 [(0, 2.0 * x[0]), (1, 2.0 * x[1])],
             );
         }
-        fn curvature(&mut self, _x: &[f64], m: &Multipliers) -> Vec<(usize, usize, f64)> {
+        fn curvature(
+            &mut self,
+            _x: &[f64],
+            _con: &Constraints,
+            m: &Multipliers,
+        ) -> Vec<(usize, usize, f64)> {
             // λ∇²h = 2λI, projected onto the PSD cone.
             let c = (2.0 * m.eq[0]).max(0.0);
             vec![(0, 0, c), (1, 1, c)]
