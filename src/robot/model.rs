@@ -59,6 +59,8 @@ pub struct Robot {
     pub lower: Vec<f64>,
     pub upper: Vec<f64>,
     pub velocity: Vec<f64>,
+    /// Effort limits from the URDF (N·m), in q order.
+    pub effort: Vec<f64>,
     /// The rest posture from the configuration (rad).
     pub home: Vec<f64>,
     /// One line per link whose URDF mesh collision was replaced or skipped.
@@ -257,6 +259,10 @@ impl Robot {
             .iter()
             .map(|&j| tree.joints[j].limits.velocity)
             .collect();
+        let effort = dof_joints
+            .iter()
+            .map(|&j| tree.joints[j].limits.effort)
+            .collect();
         let mut home: Vec<f64> = lower
             .iter()
             .zip(&upper)
@@ -287,6 +293,7 @@ impl Robot {
             lower,
             upper,
             velocity,
+            effort,
             home,
             notes,
             config_digest: String::new(),

@@ -167,6 +167,71 @@ pub struct ContactResult {
     pub cell_forces: [f64; 3],
     /// Number of quadrature points in contact.
     pub active_points: usize,
+    /// Moments of the contact's normal stiffness `k dA` over the active
+    /// points (arms from the pad origin, world): the linearisation of the
+    /// pressure field, for implicit integration and the mount Jacobian.
+    pub stiffness_moments: PointMoments,
+    /// Moments of the friction's viscous coefficient `μ p dA / max(|v_t|,
+    /// v_reg)` (N·s/m per point): the linearisation of the friction with
+    /// respect to the slip velocity (exact below `v_reg`; along the slip
+    /// direction an upper bound above it).
+    pub damping_moments: PointMoments,
+}
+
+/// Zeroth, first and second moments of a per-point weight `c_q` over
+/// points at arms `a_q` (world vectors from a reference point):
+/// `m0 = Σ c_q`, `m1 = Σ c_q a_q`, `m2 = Σ c_q a_q a_qᵀ`. Any quadratic
+/// form in the point position summed over the points is a function of
+/// these alone ([`PointMoments::sigma_points`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PointMoments {
+    pub m0: f64,
+    pub m1: Vector3<f64>,
+    pub m2: Matrix3<f64>,
+}
+
+impl PointMoments {
+    #[inline]
+    pub fn add(&mut self, c: f64, a: &Vector3<f64>) {
+        self.m0 += c;
+        self.m1 += a * c;
+        self.m2 += (a * c) * a.transpose();
+    }
+
+    /// The same moments about the point `shift` away: arms `a_q − shift`.
+    pub fn shifted(&self, shift: &Vector3<f64>) -> Self {
+        let m1 = self.m1 - shift * self.m0;
+        let m2 = self.m2 - self.m1 * shift.transpose() - shift * self.m1.transpose()
+            + shift * shift.transpose() * self.m0;
+        Self {
+            m0: self.m0,
+            m1,
+            m2,
+        }
+    }
+
+    /// Six weighted points `(weight, arm)` with the same moments up to the
+    /// second (mean ± √3σ along the principal axes, weight m0/6 each): a
+    /// sum of any quadratic function of the arm over the real points equals
+    /// the sum over these. Empty when `m0 ≤ 0`.
+    pub fn sigma_points(&self) -> Vec<(f64, Vector3<f64>)> {
+        if self.m0 <= 0.0 || !self.m0.is_finite() {
+            return Vec::new();
+        }
+        let mean = self.m1 / self.m0;
+        let cov = self.m2 / self.m0 - mean * mean.transpose();
+        let cov = (cov + cov.transpose()) * 0.5;
+        let eig = nalgebra::SymmetricEigen::new(cov);
+        let w = self.m0 / 6.0;
+        let mut out = Vec::with_capacity(6);
+        for i in 0..3 {
+            let lam = eig.eigenvalues[i].max(0.0);
+            let d = eig.eigenvectors.column(i) * (3.0 * lam).sqrt();
+            out.push((w, mean + d));
+            out.push((w, mean - d));
+        }
+        out
+    }
 }
 
 impl ContactResult {
@@ -264,6 +329,8 @@ impl ContactModel {
         let mut n_sum = 0.0;
         let mut cop = Vector2::zeros();
         let mut active = 0;
+        let mut stiff = PointMoments::default();
+        let mut damp = PointMoments::default();
         let radius = self.radius;
         // Penetration is affine over the pad disk:
         // δ(p) = d0 − p_x (e_x·n) − p_y (e_y·n) = d0 + |g| r cos(θ − φ).
@@ -290,6 +357,8 @@ impl ContactModel {
             Some((-d0 / (gm * radius)).clamp(-1.0, 1.0).acos())
         } else {
             out.points.clear();
+            out.stiffness_moments = stiff;
+            out.damping_moments = damp;
             self.finish(out, force, moment, origin, n_sum, cop, cells, active);
             return;
         };
@@ -358,6 +427,8 @@ impl ContactModel {
                 // Force on the box at x: pushed in (−n), dragged along the
                 // pad's relative slip.
                 let f = -n * fnorm - friction_on_pad(mu * fnorm, &vt, s, vreg);
+                stiff.add(k * w, &arm);
+                damp.add(mu * fnorm / s.max(vreg), &arm);
                 force += f;
                 moment += arm.cross(&f);
                 let load = f.dot(&ez);
@@ -373,6 +444,8 @@ impl ContactModel {
                 q += 1;
             }
         }
+        out.stiffness_moments = stiff;
+        out.damping_moments = damp;
         self.finish(out, force, moment, origin, n_sum, cop, cells, active);
     }
 

@@ -12,6 +12,8 @@
 
 pub mod contact;
 pub mod mount;
+pub mod scene;
+pub mod servo;
 
 use nalgebra::Vector3;
 
