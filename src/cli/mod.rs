@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 
 pub mod calibrate;
 pub mod diff;
+pub mod execute;
 pub mod grip_force;
 pub mod limit_curve;
 pub mod plan;
@@ -31,6 +32,8 @@ pub enum Command {
     Plan(plan::Args),
     /// Compare two plans (exit 1 when they differ beyond tolerance).
     Diff(diff::Args),
+    /// Execute a plan on the simulator with the hybrid or force-only controller.
+    Execute(execute::Args),
     /// Draw the limit curve (f_x = 0 slice) of a pad and the control lines.
     LimitCurve(limit_curve::Args),
     /// Required squeeze force for a gripped box, by every method.
@@ -49,6 +52,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Robot(a) => robot::run(a),
         Command::Plan(a) => plan::run(a),
         Command::Diff(a) => diff::run(a),
+        Command::Execute(a) => execute::run(a),
         Command::LimitCurve(a) => limit_curve::run(a),
         Command::GripForce(a) => grip_force::run(a),
         Command::Sense(a) => sense::run(a),

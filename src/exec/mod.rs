@@ -1,5 +1,883 @@
 //! The executor: Algorithm 1 of the paper (approach, squeeze, track the
 //! plan segment by segment) closing the hybrid position-alignment-force
 //! loop on a [`target::Target`].
+//!
+//! Per control period (85 Hz) the executor
+//! 1. reads the target: measured joints and the pad samples that arrived,
+//!    turned into force and CoP by the calibration (median-filtered);
+//! 2. checks safety: pad data silent for `watchdog_periods` periods, a pad
+//!    force above `force_ceiling`, the box lost;
+//! 3. runs the loops: force (`control::force`, integral on the squeeze
+//!    offset), alignment (`control::alignment`, hybrid only: the relative
+//!    pad rotations), the live limit-surface requirement (hybrid only:
+//!    raises the force reference when the measured CoPs need more);
+//! 4. solves the tracking QP at the plan's interpolated node with the
+//!    offset and rotations, clamps the result to the joint limits and speed
+//!    limits, and sends it.
+//!
+//! Phases: `reach` (robot only: to the approach posture), `squeeze` (at
+//! the plan's first node, pads `approach_gap` open and `misalign_deg`
+//! turned, until the force has settled at the reference and, hybrid, the
+//! CoPs are within the dead zone), `track` (segment by segment with the
+//! plan's force references), `hold` (at the last node).
 
+pub mod log;
+pub mod metrics;
+pub mod sim_target;
 pub mod target;
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Unit, Vector2, Vector3};
+
+use crate::contact::grasp::{GRAVITY, GraspInput, GraspSettings, PadContact};
+use crate::control::tracking::{PadCommand, Tracker};
+use crate::control::{alignment, force, ls_update, tracking};
+use crate::pad::Side;
+use crate::plan::file::Plan;
+use crate::robot::Robot;
+use crate::sensing::filter::PadMedian;
+use crate::sensing::reading::{Calibration, PadReading};
+use log::RunLog;
+use metrics::{Metrics, MetricsBuilder, Sample};
+use target::{Observation, Target, TargetError};
+
+/// Which controller closes the loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Controller {
+    /// Force + alignment + live limit-surface update (the paper's).
+    Hybrid,
+    /// The force integral loop alone (the paper's comparison controller).
+    ForceOnly,
+}
+
+impl Controller {
+    pub fn name(self) -> &'static str {
+        match self {
+            Controller::Hybrid => "hybrid",
+            Controller::ForceOnly => "force-only",
+        }
+    }
+}
+
+/// Executor settings (defaults in brackets; `docs/execute.md`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Settings {
+    /// [hybrid]
+    pub controller: Controller,
+    /// Control rate, Hz [85, the paper's].
+    pub rate: f64,
+    /// Gap the pads start open by along their normals, m [0.01].
+    pub approach_gap: f64,
+    /// Initial misalignment: each pad's normal turned downward by this, deg
+    /// [0; the paper's experiments 3 and 4 use 10].
+    pub misalign_deg: f64,
+    /// A constant squeeze reference instead of the plan's references, N
+    /// [None: the plan's `initial_force`, then each segment's reference].
+    pub force_override: Option<f64>,
+    pub force: force::Settings,
+    pub alignment: alignment::Settings,
+    pub ls: ls_update::Settings,
+    pub tracking: tracking::Settings,
+    /// Safety factor and μ margin of the live limit-surface requirement
+    /// [1.5, 0.1: the task defaults the plan's references use].
+    pub ls_safety_factor: f64,
+    pub ls_mu_margin: f64,
+    /// The grasp counts as established when the mean force has been within
+    /// `settle_band` of the reference (and, hybrid, both CoPs within the
+    /// alignment dead zone) for `settle_time` [0.1 N, 0.3 s].
+    pub settle_band: f64,
+    pub settle_time: f64,
+    /// Give up squeezing after this long, s [10].
+    pub squeeze_timeout: f64,
+    /// Hold at the last node for this long, s [0.5].
+    pub hold_time: f64,
+    /// Per-pad force ceiling, N [15]: above it the executor opens the pads
+    /// by `approach_gap` and stops.
+    pub force_ceiling: f64,
+    /// Pad-data watchdog: stop when a pad has sent nothing for this many
+    /// control periods [3].
+    pub watchdog_periods: u32,
+    /// Joint speed limit of the commands as a fraction of the URDF's [1.0].
+    pub speed_fraction: f64,
+    /// Speed of the reach phase, rad/s per joint [0.3].
+    pub reach_speed: f64,
+    /// Median filter window over a pad's samples [3, the paper's median
+    /// filter].
+    pub median_window: usize,
+    /// The box counts as dropped when it is this far below its planned
+    /// height (ground truth), m [0.02].
+    pub drop_distance: f64,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Self {
+            controller: Controller::Hybrid,
+            rate: 85.0,
+            approach_gap: 0.01,
+            misalign_deg: 0.0,
+            force_override: None,
+            force: force::Settings::default(),
+            alignment: alignment::Settings::default(),
+            ls: ls_update::Settings::default(),
+            tracking: tracking::Settings::default(),
+            ls_safety_factor: 1.5,
+            ls_mu_margin: 0.1,
+            settle_band: 0.1,
+            settle_time: 0.3,
+            squeeze_timeout: 10.0,
+            hold_time: 0.5,
+            force_ceiling: 15.0,
+            watchdog_periods: 3,
+            speed_fraction: 1.0,
+            reach_speed: 0.3,
+            median_window: 3,
+            drop_distance: 0.02,
+        }
+    }
+}
+
+impl Settings {
+    /// Check every field; the message names it.
+    pub fn validate(&self) -> Result<(), String> {
+        let pos = |v: f64| v.is_finite() && v > 0.0;
+        if !(pos(self.rate) && self.rate <= 1000.0) {
+            return Err(format!("rate must be in (0, 1000] Hz, got {}", self.rate));
+        }
+        if !(self.approach_gap.is_finite() && (0.0..=0.05).contains(&self.approach_gap)) {
+            return Err(format!(
+                "approach_gap must be in [0, 0.05] m, got {}",
+                self.approach_gap
+            ));
+        }
+        if !(self.misalign_deg.is_finite() && self.misalign_deg.abs() <= 30.0) {
+            return Err(format!(
+                "misalign_deg must be within ±30, got {}",
+                self.misalign_deg
+            ));
+        }
+        if let Some(f) = self.force_override
+            && !(pos(f) && f > self.force.f_d1 && f < self.force_ceiling)
+        {
+            return Err(format!(
+                "force must be in (f_d1 = {}, ceiling = {}) N, got {f}",
+                self.force.f_d1, self.force_ceiling
+            ));
+        }
+        for (name, v) in [
+            ("settle_band", self.settle_band),
+            ("settle_time", self.settle_time),
+            ("squeeze_timeout", self.squeeze_timeout),
+            ("force_ceiling", self.force_ceiling),
+            ("speed_fraction", self.speed_fraction),
+            ("reach_speed", self.reach_speed),
+            ("drop_distance", self.drop_distance),
+            ("ls_safety_factor", self.ls_safety_factor),
+        ] {
+            if !pos(v) {
+                return Err(format!("{name} must be > 0, got {v}"));
+            }
+        }
+        if !(self.hold_time.is_finite() && self.hold_time >= 0.0) {
+            return Err(format!("hold_time must be >= 0, got {}", self.hold_time));
+        }
+        if !(0.0..1.0).contains(&self.ls_mu_margin) {
+            return Err(format!(
+                "ls_mu_margin must be in [0, 1), got {}",
+                self.ls_mu_margin
+            ));
+        }
+        if self.watchdog_periods == 0 {
+            return Err("watchdog_periods must be >= 1".into());
+        }
+        if self.median_window == 0 {
+            return Err("median_window must be >= 1".into());
+        }
+        self.force.validate().map_err(|e| e.to_string())?;
+        self.alignment.validate().map_err(|e| e.to_string())?;
+        self.ls.validate().map_err(|e| e.to_string())?;
+        self.tracking.validate().map_err(|e| e.to_string())?;
+        Ok(())
+    }
+}
+
+/// Why a run did not complete.
+#[derive(Debug, thiserror::Error)]
+pub enum ExecError {
+    /// The plan, settings or calibration do not fit this robot or target
+    /// (nothing was sent): exit 2.
+    #[error("{0}")]
+    Input(String),
+    /// The target failed (connection, timeout, safety, simulation): exit 1.
+    #[error("{target} target: {source}")]
+    Target { target: String, source: TargetError },
+    /// The task failed (no grasp, box dropped or lost): exit 1.
+    #[error("{0}")]
+    Failed(String),
+}
+
+/// Control phase.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    Reach,
+    Squeeze,
+    Track,
+    Hold,
+}
+
+impl Phase {
+    pub fn name(self) -> &'static str {
+        match self {
+            Phase::Reach => "reach",
+            Phase::Squeeze => "squeeze",
+            Phase::Track => "track",
+            Phase::Hold => "hold",
+        }
+    }
+}
+
+/// What the progress callback sees once per control period.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Progress {
+    pub phase: Phase,
+    /// Plan time reached, s (0 until tracking starts).
+    pub plan_time: f64,
+    /// The plan's duration, s.
+    pub plan_duration: f64,
+    /// Target clock, s.
+    pub t: f64,
+    /// Segment being tracked (0-based) and the segment count.
+    pub segment: usize,
+    pub segments: usize,
+    /// Mean measured force and its reference, N.
+    pub f_mean: f64,
+    pub f_d: f64,
+}
+
+/// A finished (or failed-but-logged) run.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    pub metrics: Metrics,
+    /// One row per control period, for plots.
+    pub samples: Vec<Sample>,
+    /// Every joint command sent, in order.
+    pub commands: Vec<Vec<f64>>,
+    /// The error that ended the run early, if any.
+    pub error: Option<String>,
+}
+
+/// Check that `plan` fits `robot` and `target` before anything moves.
+pub fn check_plan(plan: &Plan, robot: &Robot, target_joints: &[String]) -> Result<(), ExecError> {
+    let names: Vec<&str> = robot.joint_names();
+    if plan
+        .joints
+        .iter()
+        .map(String::as_str)
+        .ne(names.iter().copied())
+    {
+        return Err(ExecError::Input(format!(
+            "the plan's joints [{}] are not this robot's [{}]: plan made for another robot (`{}`)",
+            plan.joints.join(", "),
+            names.join(", "),
+            plan.robot
+        )));
+    }
+    if target_joints
+        .iter()
+        .map(String::as_str)
+        .ne(names.iter().copied())
+    {
+        return Err(ExecError::Input(format!(
+            "the target's joints [{}] are not the plan's [{}]",
+            target_joints.join(", "),
+            plan.joints.join(", ")
+        )));
+    }
+    if plan.nodes.len() < 2 {
+        return Err(ExecError::Input("the plan has fewer than 2 nodes".into()));
+    }
+    for (k, n) in plan.nodes.iter().enumerate() {
+        if n.q.iter().any(|v| !v.is_finite()) || !n.t.is_finite() {
+            return Err(ExecError::Input(format!("plan node {k}: non-finite value")));
+        }
+        if !robot.within_limits(&n.q, 1e-9) {
+            return Err(ExecError::Input(format!(
+                "plan node {k}: joint angles outside this robot's limits"
+            )));
+        }
+        if k > 0 && n.t < plan.nodes[k - 1].t {
+            return Err(ExecError::Input(format!(
+                "plan node {k}: time goes backwards"
+            )));
+        }
+    }
+    for s in &plan.segments {
+        if !(s.force_reference.is_finite() && s.force_reference > 0.0) {
+            return Err(ExecError::Input(format!(
+                "plan segment {}: force_reference must be > 0 N",
+                s.from
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// One pad's measurement state.
+struct PadState {
+    median: PadMedian,
+    reading: PadReading,
+    silent: u32,
+    seen: bool,
+}
+
+/// The misalignment rotation of a pad (pad frame): its normal turned
+/// downward (toward world −z) by `deg`.
+pub fn misalignment(pad: &Isometry3<f64>, deg: f64) -> Matrix3<f64> {
+    if deg == 0.0 {
+        return Matrix3::identity();
+    }
+    let n = pad.rotation * Vector3::z();
+    let axis_w = n.cross(&-Vector3::z());
+    match Unit::try_new(axis_w, 1e-9) {
+        Some(a) => {
+            let axis_p = Unit::new_normalize(pad.rotation.inverse() * a.into_inner());
+            *Rotation3::from_axis_angle(&axis_p, deg.to_radians()).matrix()
+        }
+        None => Matrix3::identity(),
+    }
+}
+
+fn lerp(a: &[f64], b: &[f64], s: f64) -> Vec<f64> {
+    a.iter().zip(b).map(|(x, y)| x + (y - x) * s).collect()
+}
+
+/// Run `plan` on `target`. `log` receives every period; `progress` is
+/// called once per period; `interrupt` stops the run (Ctrl-C). The target
+/// is halted (stiffness released) on every exit path. Errors before the
+/// first command are `ExecError::Input`; a run that fails after moving
+/// returns `Ok` with `Outcome::error` set, so its metrics and log survive.
+#[allow(clippy::too_many_arguments)]
+pub fn execute(
+    robot: &Robot,
+    plan: &Plan,
+    calibration: &Calibration,
+    settings: &Settings,
+    target: &mut dyn Target,
+    mut log: Option<&mut RunLog>,
+    progress: &mut dyn FnMut(&Progress),
+    interrupt: &AtomicBool,
+) -> Result<Outcome, ExecError> {
+    settings.validate().map_err(ExecError::Input)?;
+    check_plan(plan, robot, target.joint_names())?;
+    let mut run = Run::new(robot, plan, calibration, settings)?;
+    let result = run.run(target, &mut log, progress, interrupt);
+    let halted = target.halt(true);
+    let mut error = match result {
+        Ok(()) => None,
+        Err(e) => Some(e),
+    };
+    if let (None, Err(e)) = (&error, halted) {
+        error = Some(ExecError::Target {
+            target: target.name().into(),
+            source: e,
+        });
+    }
+    if let (Some(e), Some(l)) = (&error, log.as_deref_mut()) {
+        l.event(run.t, "error", &e.to_string());
+    }
+    let metrics = run.metrics.finish(error.as_ref().map(|e| e.to_string()));
+    Ok(Outcome {
+        metrics,
+        samples: run.samples,
+        commands: run.commands,
+        error: error.map(|e| e.to_string()),
+    })
+}
+
+struct Run<'a> {
+    robot: &'a Robot,
+    plan: &'a Plan,
+    calibration: &'a Calibration,
+    s: &'a Settings,
+    dt: f64,
+    tracker: Tracker,
+    force: force::ForceLoop,
+    ls: ls_update::LsUpdate,
+    grasp: GraspSettings,
+    pads: [PadState; 2],
+    /// Squeeze offset (> 0 open), m, and relative pad rotations.
+    offset: f64,
+    rel: [Matrix3<f64>; 2],
+    last_cmd: Vec<f64>,
+    q_buf: Vec<f64>,
+    t: f64,
+    metrics: MetricsBuilder,
+    samples: Vec<Sample>,
+    commands: Vec<Vec<f64>>,
+    ws: crate::robot::Workspace,
+    lost_ticks: u32,
+}
+
+impl<'a> Run<'a> {
+    fn new(
+        robot: &'a Robot,
+        plan: &'a Plan,
+        calibration: &'a Calibration,
+        s: &'a Settings,
+    ) -> Result<Self, ExecError> {
+        let input = |e: crate::control::Error| ExecError::Input(e.to_string());
+        let tracker = Tracker::new(robot, s.tracking).map_err(input)?;
+        let f0 = s.force_override.unwrap_or(plan.initial_force);
+        let force = force::ForceLoop::new(force::Settings {
+            f_d2: f0,
+            ..s.force
+        })
+        .map_err(input)?;
+        let ls = ls_update::LsUpdate::new(s.ls).map_err(input)?;
+        let grasp = GraspSettings {
+            mu: plan.box_.mu,
+            radius: robot.pad.radius,
+            safety_factor: s.ls_safety_factor,
+            mu_margin: s.ls_mu_margin,
+            max_misalignment_deg: 45.0,
+            ..GraspSettings::default()
+        };
+        let pad = || PadState {
+            median: PadMedian::new(s.median_window),
+            reading: PadReading {
+                force: 0.0,
+                cop: None,
+            },
+            silent: 0,
+            seen: false,
+        };
+        Ok(Self {
+            robot,
+            plan,
+            calibration,
+            s,
+            dt: 1.0 / s.rate,
+            tracker,
+            force,
+            ls,
+            grasp,
+            pads: [pad(), pad()],
+            offset: s.approach_gap,
+            rel: [Matrix3::identity(); 2],
+            last_cmd: plan.nodes[0].q.clone(),
+            q_buf: Vec::new(),
+            t: 0.0,
+            metrics: MetricsBuilder::new(s.controller, s.alignment.dead_zone),
+            samples: Vec::new(),
+            commands: Vec::new(),
+            ws: robot.workspace(),
+            lost_ticks: 0,
+        })
+    }
+
+    fn target_err(target: &dyn Target, e: TargetError) -> ExecError {
+        ExecError::Target {
+            target: target.name().into(),
+            source: e,
+        }
+    }
+
+    /// The command at `q_node` with the current offset and rotations.
+    fn solve(&mut self, q_node: &[f64]) -> Result<tracking::Solution, ExecError> {
+        let cmd = [
+            PadCommand {
+                ds: self.offset,
+                rotation: self.rel[0],
+            },
+            PadCommand {
+                ds: self.offset,
+                rotation: self.rel[1],
+            },
+        ];
+        self.tracker
+            .solve(self.robot, q_node, &cmd, &mut self.q_buf)
+            .map_err(|e| ExecError::Failed(format!("tracking QP: {e}")))
+    }
+
+    /// Clamp to the joint limits and the per-period speed limit.
+    fn clamp(&self, q: &mut [f64]) {
+        for j in 0..q.len() {
+            let step = self.robot.velocity[j] * self.s.speed_fraction * self.dt;
+            let prev = self.last_cmd[j];
+            q[j] = q[j]
+                .clamp(prev - step, prev + step)
+                .clamp(self.robot.lower[j], self.robot.upper[j]);
+        }
+    }
+
+    fn read_pads(&mut self, obs: &Observation) -> Result<(), ExecError> {
+        for side in Side::BOTH {
+            let i = side.index();
+            let cal = self.calibration.pad(side);
+            let st = &mut self.pads[i];
+            if obs.pads[i].is_empty() {
+                st.silent += 1;
+            } else {
+                st.silent = 0;
+                st.seen = true;
+                for smp in &obs.pads[i] {
+                    let c = st.median.push(&smp.counts.map(f64::from));
+                    st.reading = cal.reading(&c);
+                }
+            }
+            if st.silent >= self.s.watchdog_periods {
+                return Err(ExecError::Target {
+                    target: "pads".into(),
+                    source: TargetError::Safety(format!(
+                        "watchdog: no {} pad data for {} control periods",
+                        side.name(),
+                        st.silent
+                    )),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    fn run(
+        &mut self,
+        target: &mut dyn Target,
+        log: &mut Option<&mut RunLog>,
+        progress: &mut dyn FnMut(&Progress),
+        interrupt: &AtomicBool,
+    ) -> Result<(), ExecError> {
+        let plan = self.plan;
+        let q0 = plan.nodes[0].q.clone();
+        // Approach posture: pads open by the gap, turned by the
+        // misalignment.
+        self.robot.fk(&q0, &mut self.ws).expect("checked");
+        for side in Side::BOTH {
+            let pose = self.robot.pad_pose(&self.ws, side);
+            self.rel[side.index()] = misalignment(&pose, self.s.misalign_deg);
+        }
+        self.solve(&q0)?;
+        let q_start = self.q_buf.clone();
+        let obs = target
+            .begin(&q_start)
+            .map_err(|e| Self::target_err(target, e))?;
+        self.t = obs.t;
+        if let Some(l) = log.as_deref_mut() {
+            l.event(
+                obs.t,
+                "begin",
+                &format!(
+                    "target {} controller {}",
+                    target.name(),
+                    self.s.controller.name()
+                ),
+            );
+        }
+        let duration = plan.nodes.last().map(|n| n.t).unwrap_or(0.0);
+        let segs = plan.segments.len();
+        let mut prog = Progress {
+            phase: Phase::Reach,
+            plan_time: 0.0,
+            plan_duration: duration,
+            t: obs.t,
+            segment: 0,
+            segments: segs,
+            f_mean: 0.0,
+            f_d: self.force.desired(),
+        };
+        // Reach: move from wherever the target is to the approach posture.
+        self.last_cmd = obs.q.clone();
+        let reach_steps = obs
+            .q
+            .iter()
+            .zip(&q_start)
+            .map(|(a, b)| ((b - a).abs() / (self.s.reach_speed * self.dt)).ceil() as usize)
+            .max()
+            .unwrap_or(0);
+        let q_from = obs.q.clone();
+        for k in 1..=reach_steps {
+            let mut q = lerp(&q_from, &q_start, k as f64 / reach_steps as f64);
+            self.clamp(&mut q);
+            self.send(
+                target,
+                log,
+                &q,
+                Phase::Reach,
+                None,
+                &mut prog,
+                progress,
+                interrupt,
+            )?;
+        }
+        // Squeeze at the first node.
+        let mut settled = 0.0;
+        let t_squeeze = self.t;
+        loop {
+            if self.t - t_squeeze > self.s.squeeze_timeout {
+                let f = 0.5 * (self.pads[0].reading.force + self.pads[1].reading.force);
+                return Err(ExecError::Failed(format!(
+                    "no grasp after {:.1} s of squeezing: mean force {f:.2} N, reference {:.2} N",
+                    self.s.squeeze_timeout,
+                    self.force.desired()
+                )));
+            }
+            self.control_step(&q0, None)?;
+            let mut q = self.q_buf.clone();
+            self.clamp(&mut q);
+            let ok = self.force.latched()
+                && (0.5 * (self.pads[0].reading.force + self.pads[1].reading.force)
+                    - self.force.desired())
+                .abs()
+                    <= self.s.settle_band
+                && (self.s.controller == Controller::ForceOnly
+                    || self.pads.iter().all(|p| {
+                        p.reading
+                            .cop
+                            .is_some_and(|c| c.norm() <= self.s.alignment.dead_zone)
+                    }));
+            settled = if ok { settled + self.dt } else { 0.0 };
+            self.send(
+                target,
+                log,
+                &q,
+                Phase::Squeeze,
+                None,
+                &mut prog,
+                progress,
+                interrupt,
+            )?;
+            if settled >= self.s.settle_time {
+                break;
+            }
+        }
+        target.grasp_established();
+        self.metrics
+            .grasp_established(self.t, target.truth().as_ref());
+        if let Some(l) = log.as_deref_mut() {
+            l.event(
+                self.t,
+                "grasped",
+                &format!("after {:.2} s", self.t - t_squeeze),
+            );
+        }
+        // Track the plan, segment by segment.
+        for (k, seg) in plan.segments.iter().enumerate() {
+            let a = &plan.nodes[seg.from];
+            let b = &plan.nodes[seg.to];
+            let f_ref = self.s.force_override.unwrap_or(seg.force_reference);
+            let m = (((b.t - a.t) * self.s.rate).ceil() as usize).max(1);
+            prog.segment = k;
+            for step in 1..=m {
+                let frac = step as f64 / m as f64;
+                let q_node = lerp(&a.q, &b.q, frac);
+                prog.plan_time = a.t + (b.t - a.t) * frac;
+                let box_node = interpolate_pose(&a.box_.to_isometry(), &b.box_.to_isometry(), frac);
+                self.control_step(&q_node, Some((f_ref, &box_node)))?;
+                let mut q = self.q_buf.clone();
+                self.clamp(&mut q);
+                self.send(
+                    target,
+                    log,
+                    &q,
+                    Phase::Track,
+                    Some(&box_node),
+                    &mut prog,
+                    progress,
+                    interrupt,
+                )?;
+            }
+        }
+        // Hold at the last node.
+        let last = plan.nodes.last().expect("checked");
+        let box_last = last.box_.to_isometry();
+        let f_last = self.s.force_override.unwrap_or(
+            plan.segments
+                .last()
+                .map(|s| s.force_reference)
+                .unwrap_or(1.0),
+        );
+        let hold = (self.s.hold_time * self.s.rate).round() as usize;
+        for _ in 0..hold {
+            self.control_step(&last.q, Some((f_last, &box_last)))?;
+            let mut q = self.q_buf.clone();
+            self.clamp(&mut q);
+            self.send(
+                target,
+                log,
+                &q,
+                Phase::Hold,
+                Some(&box_last),
+                &mut prog,
+                progress,
+                interrupt,
+            )?;
+        }
+        if let Some(l) = log.as_deref_mut() {
+            l.event(self.t, "done", "plan complete");
+        }
+        Ok(())
+    }
+
+    /// The loops for one period at `q_node`; `track` = (segment force
+    /// reference, planned box pose) once tracking. Leaves the command in
+    /// `q_buf`.
+    fn control_step(
+        &mut self,
+        q_node: &[f64],
+        track: Option<(f64, &Isometry3<f64>)>,
+    ) -> Result<(), ExecError> {
+        let fail = |e: crate::control::Error| ExecError::Failed(format!("controller: {e}"));
+        let hybrid = self.s.controller == Controller::Hybrid;
+        let (fl, fr) = (self.pads[0].reading.force, self.pads[1].reading.force);
+        let mut f_req = None;
+        if let Some((f_ref, box_node)) = track {
+            let mut f = f_ref;
+            if hybrid
+                && let (Some(cl), Some(cr)) = (self.pads[0].reading.cop, self.pads[1].reading.cop)
+            {
+                self.robot.fk(q_node, &mut self.ws).expect("checked");
+                let com = box_node * Point3::from(Vector3::from(self.plan.box_.com_offset));
+                let input = GraspInput {
+                    mass: self.plan.box_.mass,
+                    com: com.coords,
+                    gravity: GRAVITY,
+                    pads: [
+                        PadContact {
+                            pose: self.robot.pad_pose(&self.ws, Side::Left),
+                            cop: cl,
+                        },
+                        PadContact {
+                            pose: self.robot.pad_pose(&self.ws, Side::Right),
+                            cop: cr,
+                        },
+                    ],
+                };
+                if let Ok(r) = self.ls.required(&input, &self.grasp) {
+                    f_req = Some(r.force);
+                    f = f.max(r.force);
+                }
+            }
+            let f = f.min(self.s.force_ceiling * 0.8);
+            if (f - self.force.settings().f_d2).abs() > 1e-12 {
+                self.force.set_reference(f).map_err(fail)?;
+            }
+        }
+        let st = self.force.step(fl, fr).map_err(fail)?;
+        self.offset += st.ds;
+        let mut angles = [0.0; 2];
+        if hybrid {
+            for i in 0..2 {
+                if let Some(c) = self.pads[i].reading.cop {
+                    let a = alignment::step(&Vector2::new(c.x, c.y), &self.s.alignment)
+                        .map_err(fail)?;
+                    angles[i] = a.angle;
+                    let r = Rotation3::from_matrix_unchecked(self.rel[i]);
+                    self.rel[i] = *alignment::apply(&r, &a).matrix();
+                }
+            }
+        }
+        self.metrics.control(st.f_d, f_req, self.offset, angles);
+        let sol = self.solve(q_node)?;
+        self.metrics.tracking(&sol);
+        Ok(())
+    }
+
+    /// Send `q`, wait a period, read and check; log and record.
+    #[allow(clippy::too_many_arguments)]
+    fn send(
+        &mut self,
+        target: &mut dyn Target,
+        log: &mut Option<&mut RunLog>,
+        q: &[f64],
+        phase: Phase,
+        box_node: Option<&Isometry3<f64>>,
+        prog: &mut Progress,
+        progress: &mut dyn FnMut(&Progress),
+        interrupt: &AtomicBool,
+    ) -> Result<(), ExecError> {
+        if interrupt.load(Ordering::Relaxed) {
+            return Err(Self::target_err(target, TargetError::Interrupted));
+        }
+        target.command(q).map_err(|e| Self::target_err(target, e))?;
+        self.last_cmd.copy_from_slice(q);
+        self.commands.push(q.to_vec());
+        let obs = target
+            .tick(self.dt)
+            .map_err(|e| Self::target_err(target, e))?;
+        self.t = obs.t;
+        self.read_pads(&obs)?;
+        let truth = target.truth();
+        let readings = [self.pads[0].reading, self.pads[1].reading];
+        let sample = self.metrics.sample(
+            obs.t,
+            phase,
+            &readings,
+            self.force.desired(),
+            truth.as_ref(),
+            box_node,
+        );
+        if let Some(l) = log.as_deref_mut() {
+            l.period(&obs, q, &sample, truth.as_ref(), &self.plan.joints);
+        }
+        self.samples.push(sample);
+        prog.phase = phase;
+        prog.t = obs.t;
+        prog.f_mean = 0.5 * (readings[0].force + readings[1].force);
+        prog.f_d = self.force.desired();
+        progress(prog);
+        // Safety: force ceiling.
+        for side in Side::BOTH {
+            let f = readings[side.index()].force;
+            if f > self.s.force_ceiling {
+                self.offset += self.s.approach_gap;
+                if let Ok(sol) = self.solve(&q.to_vec()) {
+                    let _ = sol;
+                    let mut open = self.q_buf.clone();
+                    self.clamp(&mut open);
+                    let _ = target.command(&open);
+                    self.commands.push(open);
+                }
+                return Err(Self::target_err(
+                    target,
+                    TargetError::Safety(format!(
+                        "{} pad force {f:.2} N above the ceiling {:.2} N: opened and stopped",
+                        side.name(),
+                        self.s.force_ceiling
+                    )),
+                ));
+            }
+        }
+        // The box: dropped (truth) or lost (no force on either pad).
+        if matches!(phase, Phase::Track | Phase::Hold) {
+            if let (Some(tr), Some(bn)) = (&truth, box_node)
+                && tr.box_pose.translation.z < bn.translation.z - self.s.drop_distance
+            {
+                self.metrics.dropped(obs.t);
+                return Err(ExecError::Failed(format!(
+                    "box dropped at t = {:.2} s: {:.0} mm below its planned height",
+                    obs.t,
+                    (bn.translation.z - tr.box_pose.translation.z) * 1e3
+                )));
+            }
+            let xi = self.s.force.xi;
+            if readings.iter().all(|r| r.force < xi) {
+                self.lost_ticks += 1;
+                if self.lost_ticks >= 3 {
+                    self.metrics.dropped(obs.t);
+                    return Err(ExecError::Failed(format!(
+                        "box lost at t = {:.2} s: both pad forces below {xi} N",
+                        obs.t
+                    )));
+                }
+            } else {
+                self.lost_ticks = 0;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Pose interpolation: linear in position, slerp in rotation.
+pub fn interpolate_pose(a: &Isometry3<f64>, b: &Isometry3<f64>, s: f64) -> Isometry3<f64> {
+    a.lerp_slerp(b, s)
+}

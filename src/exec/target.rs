@@ -132,4 +132,8 @@ pub trait Target {
     fn truth(&self) -> Option<Truth> {
         None
     }
+
+    /// The executor established the grasp (squeeze settled); a simulator
+    /// may take the box's support away here, as the experimenter would.
+    fn grasp_established(&mut self) {}
 }

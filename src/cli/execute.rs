@@ -1,0 +1,300 @@
+//! `padgrip execute PLAN`: run a plan on the simulator (or, later, the
+//! robot) with the hybrid or force-only controller; print the metrics JSON.
+
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use super::CliError;
+use crate::exec::log::RunLog;
+use crate::exec::sim_target::{SimTarget, Support, bench_calibration};
+use crate::exec::{self, Controller, ExecError, Outcome, Progress, Settings};
+use crate::plan::file::Plan;
+use crate::robot::Robot;
+use crate::sensing::reading::Calibration;
+use crate::sim::scene::{BoxParams, SceneParams};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum TargetKind {
+    /// The simulator (`docs/simulation.md`).
+    Sim,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ControllerArg {
+    /// Force + CoP alignment + live limit-surface update (the paper's).
+    Hybrid,
+    /// The force integral loop alone.
+    ForceOnly,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SupportArg {
+    /// `table` when the plan lifts the box by 1 cm or more, else `release`.
+    Auto,
+    /// The box stays on its table.
+    Table,
+    /// The table is taken away once the grasp is established.
+    Release,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Plan file (`padgrip.plan/1`, from `padgrip plan`).
+    pub plan: PathBuf,
+    /// Where to run it.
+    #[arg(long, value_enum, default_value_t = TargetKind::Sim)]
+    pub target: TargetKind,
+    /// Robot configuration the plan was made for.
+    #[arg(long, default_value = "robots/nao.yaml")]
+    pub robot_config: PathBuf,
+    /// Controller.
+    #[arg(long, value_enum, default_value_t = ControllerArg::Hybrid)]
+    pub controller: ControllerArg,
+    /// Simulator seed (load-cell errors and noise).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Initial misalignment: each pad's normal turned downward by this, deg.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub misalign_deg: f64,
+    /// Track this constant squeeze force, N, instead of the plan's references.
+    #[arg(long)]
+    pub force: Option<f64>,
+    /// The box's support in the simulator.
+    #[arg(long, value_enum, default_value_t = SupportArg::Auto)]
+    pub support: SupportArg,
+    /// Pad calibration (`padgrip calibrate`); sim default: a bench
+    /// calibration of the simulated pads from the synthetic session of the
+    /// same seed.
+    #[arg(long)]
+    pub calibration: Option<PathBuf>,
+    /// MCAP run log (Foxglove).
+    #[arg(long)]
+    pub log: Option<PathBuf>,
+    /// Also write the metrics JSON to this file.
+    #[arg(long)]
+    pub metrics: Option<PathBuf>,
+    /// Write the per-period samples as CSV.
+    #[arg(long)]
+    pub samples: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(short, long)]
+    pub quiet: bool,
+}
+
+fn box_lift(plan: &Plan) -> f64 {
+    let z0 = plan.nodes[0].box_.position[2];
+    plan.nodes
+        .iter()
+        .map(|n| n.box_.position[2] - z0)
+        .fold(0.0, f64::max)
+}
+
+/// Progress bar on stderr: plan time elapsed.
+fn bar(p: &Progress) -> String {
+    let width = 30;
+    let frac = if p.plan_duration > 0.0 {
+        (p.plan_time / p.plan_duration).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let full = (frac * width as f64).round() as usize;
+    format!(
+        "\r[{}{}] {:5.2}/{:.2} s plan  {:7} seg {:>3}/{}  t {:6.2} s  f {:5.2}/{:4.2} N",
+        "#".repeat(full),
+        ".".repeat(width - full),
+        p.plan_time,
+        p.plan_duration,
+        p.phase.name(),
+        (p.segment + 1).min(p.segments),
+        p.segments,
+        p.t,
+        p.f_mean,
+        p.f_d
+    )
+}
+
+pub fn samples_csv(o: &Outcome) -> String {
+    let opt = |v: Option<f64>| v.map(|x| format!("{x:.6}")).unwrap_or_default();
+    let mut s = String::from(
+        "t,phase,force_left,force_right,force_mean,force_reference,cop_left_x,cop_left_y,cop_right_x,cop_right_y,cop_distance_left,cop_distance_right,true_force_left,true_force_right,slip_translation,slip_rotation_deg,box_z,box_z_planned\n",
+    );
+    for r in &o.samples {
+        let c = |i: usize, k: usize| opt(r.cop[i].map(|c| c[k]));
+        s.push_str(&format!(
+            "{:.6},{},{:.6},{:.6},{:.6},{:.6},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            r.t,
+            r.phase,
+            r.force[0],
+            r.force[1],
+            r.force_mean,
+            r.force_reference,
+            c(0, 0),
+            c(0, 1),
+            c(1, 0),
+            c(1, 1),
+            opt(r.cop_distance[0]),
+            opt(r.cop_distance[1]),
+            opt(r.true_force.map(|f| f[0])),
+            opt(r.true_force.map(|f| f[1])),
+            opt(r.slip_translation),
+            opt(r.slip_rotation_deg),
+            opt(r.box_z),
+            opt(r.box_z_planned),
+        ));
+    }
+    s
+}
+
+fn write_file(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
+    crate::io::write_atomic(path, bytes)
+        .map_err(|e| CliError::job(format!("{}: {e}", path.display())))
+}
+
+pub fn run(a: Args) -> Result<(), CliError> {
+    let plan = Plan::load(&a.plan).map_err(CliError::input)?;
+    let robot = Arc::new(Robot::load(&a.robot_config).map_err(CliError::input)?);
+    exec::check_plan(
+        &plan,
+        &robot,
+        &robot
+            .joint_names()
+            .iter()
+            .map(|s| s.to_string())
+            .collect::<Vec<_>>(),
+    )
+    .map_err(CliError::input)?;
+    if plan.inputs.robot.sha256 != robot.config_digest {
+        eprintln!(
+            "note: {} differs from the robot configuration the plan was made with (sha256 {}…)",
+            a.robot_config.display(),
+            &plan.inputs.robot.sha256[..plan.inputs.robot.sha256.len().min(12)]
+        );
+    }
+    let settings = Settings {
+        controller: match a.controller {
+            ControllerArg::Hybrid => Controller::Hybrid,
+            ControllerArg::ForceOnly => Controller::ForceOnly,
+        },
+        misalign_deg: a.misalign_deg,
+        force_override: a.force,
+        ..Settings::default()
+    };
+    settings.validate().map_err(CliError::input)?;
+    let b = &plan.box_;
+    let scene = SceneParams::new(
+        &robot,
+        BoxParams {
+            mass: b.mass,
+            size: b.size,
+            com_offset: b.com_offset,
+            side_tilt_deg: b.side_tilt_deg,
+        },
+        b.mu,
+        a.seed,
+    );
+    scene
+        .validate(robot.dof())
+        .map_err(|e| CliError::input(format!("simulator: {e}")))?;
+    let calibration = match &a.calibration {
+        Some(p) => Calibration::load(p).map_err(CliError::input)?,
+        None => bench_calibration(&robot, &scene).map_err(CliError::job)?,
+    };
+    let support = match a.support {
+        SupportArg::Table => Support::Table,
+        SupportArg::Release => Support::Release,
+        SupportArg::Auto if box_lift(&plan) >= 0.01 => Support::Table,
+        SupportArg::Auto => Support::Release,
+    };
+    let mut target = SimTarget::new(
+        robot.clone(),
+        scene,
+        plan.nodes[0].box_.to_isometry(),
+        support,
+    );
+    let mut log = match &a.log {
+        Some(p) => Some(RunLog::create(p).map_err(CliError::input)?),
+        None => None,
+    };
+    let interrupt = Arc::new(AtomicBool::new(false));
+    {
+        let flag = interrupt.clone();
+        // A second handler cannot be installed (tests run several commands
+        // in one process); the first one keeps working.
+        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
+    }
+    let tty = std::io::stderr().is_terminal() && !a.quiet;
+    let mut last_draw = std::time::Instant::now();
+    let mut progress = |p: &Progress| {
+        if tty && last_draw.elapsed().as_millis() >= 100 {
+            last_draw = std::time::Instant::now();
+            eprint!("{}", bar(p));
+            let _ = std::io::stderr().flush();
+        }
+    };
+    if !a.quiet {
+        eprintln!(
+            "executing {} on {} ({}, support {}, seed {}, misalignment {}°)",
+            a.plan.display(),
+            "sim",
+            settings.controller.name(),
+            support.name(),
+            a.seed,
+            a.misalign_deg
+        );
+    }
+    let wall = std::time::Instant::now();
+    let result = exec::execute(
+        &robot,
+        &plan,
+        &calibration,
+        &settings,
+        &mut target,
+        log.as_mut(),
+        &mut progress,
+        &interrupt,
+    );
+    if tty {
+        eprintln!();
+    }
+    let outcome = match result {
+        Ok(o) => o,
+        Err(e) => {
+            if let Some(l) = log.take() {
+                let _ = l.finish(None);
+            }
+            return Err(match e {
+                ExecError::Input(m) => CliError::input(m),
+                other => CliError::job(other),
+            });
+        }
+    };
+    let json = serde_json::to_string_pretty(&outcome.metrics).expect("json") + "\n";
+    if let Some(l) = log.take() {
+        match l.finish(Some(&outcome.metrics)) {
+            Ok(p) if !a.quiet => eprintln!("log: {}", p.display()),
+            Ok(_) => {}
+            Err(e) => eprintln!("error: {e}"),
+        }
+    }
+    if let Some(p) = &a.metrics {
+        write_file(p, json.as_bytes())?;
+    }
+    if let Some(p) = &a.samples {
+        write_file(p, samples_csv(&outcome).as_bytes())?;
+    }
+    print!("{json}");
+    if !a.quiet {
+        eprintln!(
+            "{:.1} s simulated in {:.2} s wall ({:.0}× real time)",
+            outcome.metrics.duration,
+            wall.elapsed().as_secs_f64(),
+            outcome.metrics.duration / wall.elapsed().as_secs_f64().max(1e-9)
+        );
+    }
+    match outcome.error {
+        Some(e) => Err(CliError::job(e)),
+        None => Ok(()),
+    }
+}

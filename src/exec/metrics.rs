@@ -1,0 +1,335 @@
+//! Run metrics: what `padgrip execute` prints as JSON at the end, and the
+//! per-period samples the plots are drawn from.
+//!
+//! Windows: force and CoP figures are taken **after the grasp is
+//! established** (the end of the squeeze phase: the tracking and hold
+//! phases), so the squeeze transient from the approach is not in them. Slip
+//! is the box's pose change relative to each actual pad frame (after the
+//! mount's tilt) since that moment, ground truth (simulator only).
+
+use nalgebra::Isometry3;
+use serde::Serialize;
+
+use super::target::Truth;
+use super::{Controller, Phase};
+use crate::control::tracking::{Solution, Status};
+use crate::sensing::reading::PadReading;
+
+/// One control period.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Sample {
+    /// Target clock, s.
+    pub t: f64,
+    pub phase: &'static str,
+    /// Measured (calibrated) normal forces, N, and their mean.
+    pub force: [f64; 2],
+    pub force_mean: f64,
+    /// Force reference in effect, N.
+    pub force_reference: f64,
+    /// Measured CoP, pad frame, m (None below the contact threshold).
+    pub cop: [Option<[f64; 2]>; 2],
+    /// |CoP|, m.
+    pub cop_distance: [Option<f64>; 2],
+    /// Ground truth where known: contact normal forces (N), |CoP| (m),
+    /// slip since the grasp (m, deg), box height and its planned height (m).
+    pub true_force: Option<[f64; 2]>,
+    pub true_cop_distance: Option<[Option<f64>; 2]>,
+    pub slip_translation: Option<f64>,
+    pub slip_rotation_deg: Option<f64>,
+    pub box_z: Option<f64>,
+    pub box_z_planned: Option<f64>,
+}
+
+/// Mean, max and the fraction within the dead zone of a pad's |CoP|.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CopStats {
+    pub mean_m: Option<f64>,
+    pub max_m: Option<f64>,
+    /// Fraction of periods (with a CoP) with |CoP| ≤ the dead zone.
+    pub within_dead_zone: Option<f64>,
+    /// Periods with a CoP reading.
+    pub periods: usize,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ForceStats {
+    /// RMSE of the mean measured force against the reference, N.
+    pub rmse: Option<f64>,
+    pub max_abs_error: Option<f64>,
+    pub mean_reference: Option<f64>,
+    pub min_reference: Option<f64>,
+    pub max_reference: Option<f64>,
+    pub periods: usize,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SlipStats {
+    /// Largest translation / rotation of the box relative to a pad since
+    /// the grasp, m / deg.
+    pub translation_max_m: f64,
+    pub rotation_max_deg: f64,
+    /// At the end of the run.
+    pub translation_final_m: f64,
+    pub rotation_final_deg: f64,
+}
+
+/// The metrics JSON.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Metrics {
+    pub controller: &'static str,
+    /// Target time at the end, s.
+    pub duration: f64,
+    /// Target time the grasp was established, s (None: never).
+    pub grasp_time: Option<f64>,
+    /// CoP dead zone the `within_dead_zone` fractions use, m.
+    pub cop_dead_zone: f64,
+    pub force_after_grasp: ForceStats,
+    /// Per pad, left then right, measured.
+    pub cop_after_grasp: [CopStats; 2],
+    /// Ground truth (simulator only).
+    pub true_cop_after_grasp: Option<[CopStats; 2]>,
+    pub slip: Option<SlipStats>,
+    pub dropped: bool,
+    pub dropped_at: Option<f64>,
+    /// Tracking-QP nodes solved with the hard rows met / in least squares,
+    /// and the largest hard residual.
+    pub tracking_met: usize,
+    pub tracking_least_squares: usize,
+    pub tracking_max_hard_residual: f64,
+    /// The live limit-surface requirement's largest value, N (hybrid).
+    pub max_live_requirement: Option<f64>,
+    /// Largest squeeze offset closed beyond the plan (negative = squeezed
+    /// in), m.
+    pub min_offset: f64,
+    pub error: Option<String>,
+}
+
+#[derive(Debug, Default, Clone)]
+struct CopAcc {
+    sum: f64,
+    max: f64,
+    within: usize,
+    n: usize,
+}
+
+impl CopAcc {
+    fn push(&mut self, d: f64, dz: f64) {
+        self.sum += d;
+        self.max = self.max.max(d);
+        self.within += usize::from(d <= dz);
+        self.n += 1;
+    }
+
+    fn stats(&self) -> CopStats {
+        let some = self.n > 0;
+        CopStats {
+            mean_m: some.then(|| self.sum / self.n as f64),
+            max_m: some.then_some(self.max),
+            within_dead_zone: some.then(|| self.within as f64 / self.n as f64),
+            periods: self.n,
+        }
+    }
+}
+
+/// Accumulates the metrics while the run goes.
+#[derive(Debug, Clone)]
+pub struct MetricsBuilder {
+    controller: Controller,
+    dead_zone: f64,
+    t: f64,
+    grasp_time: Option<f64>,
+    rel0: Option<[Isometry3<f64>; 2]>,
+    f_sq: f64,
+    f_max_err: f64,
+    f_ref_sum: f64,
+    f_ref_min: f64,
+    f_ref_max: f64,
+    f_n: usize,
+    cop: [CopAcc; 2],
+    true_cop: [CopAcc; 2],
+    has_truth: bool,
+    slip: Option<SlipStats>,
+    dropped_at: Option<f64>,
+    met: usize,
+    ls: usize,
+    max_res: f64,
+    max_req: Option<f64>,
+    min_offset: f64,
+}
+
+fn relative(truth: &Truth) -> [Isometry3<f64>; 2] {
+    [
+        truth.pad_poses[0].inverse() * truth.box_pose,
+        truth.pad_poses[1].inverse() * truth.box_pose,
+    ]
+}
+
+impl MetricsBuilder {
+    pub fn new(controller: Controller, dead_zone: f64) -> Self {
+        Self {
+            controller,
+            dead_zone,
+            t: 0.0,
+            grasp_time: None,
+            rel0: None,
+            f_sq: 0.0,
+            f_max_err: 0.0,
+            f_ref_sum: 0.0,
+            f_ref_min: f64::INFINITY,
+            f_ref_max: 0.0,
+            f_n: 0,
+            cop: Default::default(),
+            true_cop: Default::default(),
+            has_truth: false,
+            slip: None,
+            dropped_at: None,
+            met: 0,
+            ls: 0,
+            max_res: 0.0,
+            max_req: None,
+            min_offset: f64::INFINITY,
+        }
+    }
+
+    pub fn grasp_established(&mut self, t: f64, truth: Option<&Truth>) {
+        self.grasp_time = Some(t);
+        self.rel0 = truth.map(relative);
+    }
+
+    pub fn control(&mut self, _f_d: f64, f_req: Option<f64>, offset: f64, _angles: [f64; 2]) {
+        if let Some(r) = f_req {
+            self.max_req = Some(self.max_req.map_or(r, |m: f64| m.max(r)));
+        }
+        self.min_offset = self.min_offset.min(offset);
+    }
+
+    pub fn tracking(&mut self, sol: &Solution) {
+        match sol.status {
+            Status::Met => self.met += 1,
+            Status::LeastSquares => self.ls += 1,
+        }
+        self.max_res = self.max_res.max(sol.hard_residual);
+    }
+
+    pub fn dropped(&mut self, t: f64) {
+        self.dropped_at = Some(t);
+    }
+
+    /// Record one period; returns its sample.
+    pub fn sample(
+        &mut self,
+        t: f64,
+        phase: Phase,
+        readings: &[PadReading; 2],
+        f_d: f64,
+        truth: Option<&Truth>,
+        box_node: Option<&Isometry3<f64>>,
+    ) -> Sample {
+        self.t = t;
+        let f_mean = 0.5 * (readings[0].force + readings[1].force);
+        let cop = readings.map(|r| r.cop.map(|c| [c.x, c.y]));
+        let cop_distance = readings.map(|r| r.cop.map(|c| c.norm()));
+        let after = self.grasp_time.is_some() && matches!(phase, Phase::Track | Phase::Hold);
+        if after {
+            let e = f_mean - f_d;
+            self.f_sq += e * e;
+            self.f_max_err = self.f_max_err.max(e.abs());
+            self.f_ref_sum += f_d;
+            self.f_ref_min = self.f_ref_min.min(f_d);
+            self.f_ref_max = self.f_ref_max.max(f_d);
+            self.f_n += 1;
+            for i in 0..2 {
+                if let Some(d) = cop_distance[i] {
+                    self.cop[i].push(d, self.dead_zone);
+                }
+            }
+        }
+        let mut s = Sample {
+            t,
+            phase: phase.name(),
+            force: [readings[0].force, readings[1].force],
+            force_mean: f_mean,
+            force_reference: f_d,
+            cop,
+            cop_distance,
+            true_force: None,
+            true_cop_distance: None,
+            slip_translation: None,
+            slip_rotation_deg: None,
+            box_z: None,
+            box_z_planned: box_node.map(|b| b.translation.z),
+        };
+        if let Some(tr) = truth {
+            self.has_truth = true;
+            let tcd = tr.cop.map(|c| c.map(|p| p[0].hypot(p[1])));
+            s.true_force = Some(tr.normal_force);
+            s.true_cop_distance = Some(tcd);
+            s.box_z = Some(tr.box_pose.translation.z);
+            if after {
+                for i in 0..2 {
+                    if let Some(d) = tcd[i] {
+                        self.true_cop[i].push(d, self.dead_zone);
+                    }
+                }
+            }
+            if let Some(rel0) = &self.rel0 {
+                let rel = relative(tr);
+                let mut tr_max = 0.0f64;
+                let mut rot_max = 0.0f64;
+                for i in 0..2 {
+                    let d = rel0[i].inverse() * rel[i];
+                    tr_max = tr_max.max(d.translation.vector.norm());
+                    rot_max = rot_max.max(d.rotation.angle().to_degrees());
+                }
+                s.slip_translation = Some(tr_max);
+                s.slip_rotation_deg = Some(rot_max);
+                let sl = self.slip.get_or_insert(SlipStats {
+                    translation_max_m: 0.0,
+                    rotation_max_deg: 0.0,
+                    translation_final_m: 0.0,
+                    rotation_final_deg: 0.0,
+                });
+                sl.translation_max_m = sl.translation_max_m.max(tr_max);
+                sl.rotation_max_deg = sl.rotation_max_deg.max(rot_max);
+                sl.translation_final_m = tr_max;
+                sl.rotation_final_deg = rot_max;
+            }
+        }
+        s
+    }
+
+    pub fn finish(&self, error: Option<String>) -> Metrics {
+        let some = self.f_n > 0;
+        Metrics {
+            controller: self.controller.name(),
+            duration: self.t,
+            grasp_time: self.grasp_time,
+            cop_dead_zone: self.dead_zone,
+            force_after_grasp: ForceStats {
+                rmse: some.then(|| (self.f_sq / self.f_n as f64).sqrt()),
+                max_abs_error: some.then_some(self.f_max_err),
+                mean_reference: some.then(|| self.f_ref_sum / self.f_n as f64),
+                min_reference: some.then_some(self.f_ref_min),
+                max_reference: some.then_some(self.f_ref_max),
+                periods: self.f_n,
+            },
+            cop_after_grasp: [self.cop[0].stats(), self.cop[1].stats()],
+            true_cop_after_grasp: self
+                .has_truth
+                .then(|| [self.true_cop[0].stats(), self.true_cop[1].stats()]),
+            slip: self.slip.clone(),
+            dropped: self.dropped_at.is_some(),
+            dropped_at: self.dropped_at,
+            tracking_met: self.met,
+            tracking_least_squares: self.ls,
+            tracking_max_hard_residual: self.max_res,
+            max_live_requirement: self.max_req,
+            min_offset: if self.min_offset.is_finite() {
+                self.min_offset
+            } else {
+                0.0
+            },
+            error,
+        }
+    }
+}
