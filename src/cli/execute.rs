@@ -235,9 +235,8 @@ pub fn run(a: Args) -> Result<(), CliError> {
     };
     if !a.quiet {
         eprintln!(
-            "executing {} on {} ({}, support {}, seed {}, misalignment {}°)",
+            "executing {} on sim ({}, support {}, seed {}, misalignment {}°)",
             a.plan.display(),
-            "sim",
             settings.controller.name(),
             support.name(),
             a.seed,

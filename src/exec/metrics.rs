@@ -238,9 +238,9 @@ impl MetricsBuilder {
             self.f_ref_min = self.f_ref_min.min(f_d);
             self.f_ref_max = self.f_ref_max.max(f_d);
             self.f_n += 1;
-            for i in 0..2 {
-                if let Some(d) = cop_distance[i] {
-                    self.cop[i].push(d, self.dead_zone);
+            for (acc, d) in self.cop.iter_mut().zip(cop_distance) {
+                if let Some(d) = d {
+                    acc.push(d, self.dead_zone);
                 }
             }
         }
@@ -266,9 +266,9 @@ impl MetricsBuilder {
             s.true_cop_distance = Some(tcd);
             s.box_z = Some(tr.box_pose.translation.z);
             if after {
-                for i in 0..2 {
-                    if let Some(d) = tcd[i] {
-                        self.true_cop[i].push(d, self.dead_zone);
+                for (acc, d) in self.true_cop.iter_mut().zip(tcd) {
+                    if let Some(d) = d {
+                        acc.push(d, self.dead_zone);
                     }
                 }
             }

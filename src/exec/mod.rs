@@ -373,17 +373,14 @@ pub fn execute(
     let mut run = Run::new(robot, plan, calibration, settings)?;
     let result = run.run(target, &mut log, progress, interrupt);
     let halted = target.halt(true);
-    let mut error = match result {
-        Ok(()) => None,
-        Err(e) => Some(e),
-    };
+    let mut error = result.err();
     if let (None, Err(e)) = (&error, halted) {
         error = Some(ExecError::Target {
             target: target.name().into(),
             source: e,
         });
     }
-    if let (Some(e), Some(l)) = (&error, log.as_deref_mut()) {
+    if let (Some(e), Some(l)) = (&error, log) {
         l.event(run.t, "error", &e.to_string());
     }
     let metrics = run.metrics.finish(error.as_ref().map(|e| e.to_string()));
@@ -417,6 +414,8 @@ struct Run<'a> {
     commands: Vec<Vec<f64>>,
     ws: crate::robot::Workspace,
     lost_ticks: u32,
+    /// The plan node of the latest command.
+    last_node: Vec<f64>,
 }
 
 impl<'a> Run<'a> {
@@ -473,6 +472,7 @@ impl<'a> Run<'a> {
             commands: Vec::new(),
             ws: robot.workspace(),
             lost_ticks: 0,
+            last_node: plan.nodes[0].q.clone(),
         })
     }
 
@@ -502,10 +502,10 @@ impl<'a> Run<'a> {
 
     /// Clamp to the joint limits and the per-period speed limit.
     fn clamp(&self, q: &mut [f64]) {
-        for j in 0..q.len() {
+        for (j, v) in q.iter_mut().enumerate() {
             let step = self.robot.velocity[j] * self.s.speed_fraction * self.dt;
             let prev = self.last_cmd[j];
-            q[j] = q[j]
+            *v = v
                 .clamp(prev - step, prev + step)
                 .clamp(self.robot.lower[j], self.robot.upper[j]);
         }
@@ -766,17 +766,19 @@ impl<'a> Run<'a> {
         self.offset += st.ds;
         let mut angles = [0.0; 2];
         if hybrid {
-            for i in 0..2 {
+            for (i, angle) in angles.iter_mut().enumerate() {
                 if let Some(c) = self.pads[i].reading.cop {
                     let a = alignment::step(&Vector2::new(c.x, c.y), &self.s.alignment)
                         .map_err(fail)?;
-                    angles[i] = a.angle;
+                    *angle = a.angle;
                     let r = Rotation3::from_matrix_unchecked(self.rel[i]);
                     self.rel[i] = *alignment::apply(&r, &a).matrix();
                 }
             }
         }
         self.metrics.control(st.f_d, f_req, self.offset, angles);
+        self.last_node.clear();
+        self.last_node.extend_from_slice(q_node);
         let sol = self.solve(q_node)?;
         self.metrics.tracking(&sol);
         Ok(())
@@ -830,8 +832,8 @@ impl<'a> Run<'a> {
             let f = readings[side.index()].force;
             if f > self.s.force_ceiling {
                 self.offset += self.s.approach_gap;
-                if let Ok(sol) = self.solve(&q.to_vec()) {
-                    let _ = sol;
+                let node = self.last_node.clone();
+                if self.solve(&node).is_ok() {
                     let mut open = self.q_buf.clone();
                     self.clamp(&mut open);
                     let _ = target.command(&open);
