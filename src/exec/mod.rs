@@ -416,6 +416,8 @@ struct Run<'a> {
     lost_ticks: u32,
     /// The plan node of the latest command.
     last_node: Vec<f64>,
+    /// Pad radius, m.
+    radius: f64,
 }
 
 impl<'a> Run<'a> {
@@ -473,6 +475,7 @@ impl<'a> Run<'a> {
             ws: robot.workspace(),
             lost_ticks: 0,
             last_node: plan.nodes[0].q.clone(),
+            radius: robot.pad.radius,
         })
     }
 
@@ -524,6 +527,14 @@ impl<'a> Run<'a> {
                 for smp in &obs.pads[i] {
                     let c = st.median.push(&smp.counts.map(f64::from));
                     st.reading = cal.reading(&c);
+                    // A CoP outside the pad disk is impossible; the CoP
+                    // correction, fitted on the calibration holes, can
+                    // extrapolate there for rim contact. Clamp to R.
+                    if let Some(p) = st.reading.cop
+                        && p.norm() > self.radius
+                    {
+                        st.reading.cop = Some(p * (self.radius / p.norm()));
+                    }
                 }
             }
             if st.silent >= self.s.watchdog_periods {

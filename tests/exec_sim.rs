@@ -1,0 +1,280 @@
+//! `padgrip execute` on the simulator: the paper's experiments' outcomes on
+//! the committed plans, determinism, and bad plans refused before anything
+//! moves (exit 2).
+//!
+//! Thresholds are the targets (force RMSE ≤ 0.2 N, slip ≤ 2 mm and
+//! ≤ 2° for the hybrid controller); the measured figures are in
+//! docs/experiments.md.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+use assert_cmd::Command;
+use padgrip::exec::sim_target::{SimTarget, Support, bench_calibration};
+use padgrip::exec::{self, Controller, Outcome, Settings};
+use padgrip::plan::file::Plan;
+use padgrip::robot::Robot;
+use padgrip::sim::scene::{BoxParams, SceneParams};
+use serde_json::Value;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn run(plan: &str, settings: Settings, support: Support, seed: u64) -> Outcome {
+    let robot = Arc::new(Robot::load(&root().join("robots/nao.yaml")).unwrap());
+    let plan = Plan::load(&root().join("plans").join(plan)).unwrap();
+    let b = &plan.box_;
+    let scene = SceneParams::new(
+        &robot,
+        BoxParams {
+            mass: b.mass,
+            size: b.size,
+            com_offset: b.com_offset,
+            side_tilt_deg: b.side_tilt_deg,
+        },
+        b.mu,
+        seed,
+    );
+    let cal = bench_calibration(&robot, &scene).unwrap();
+    let mut target = SimTarget::new(
+        robot.clone(),
+        scene,
+        plan.nodes[0].box_.to_isometry(),
+        support,
+    );
+    exec::execute(
+        &robot,
+        &plan,
+        &cal,
+        &settings,
+        &mut target,
+        None,
+        &mut |_| {},
+        &AtomicBool::new(false),
+    )
+    .unwrap()
+}
+
+#[test]
+fn exp1_tracks_two_newtons_and_keeps_the_box() {
+    let o = run(
+        "exp1_horizontal.plan.json",
+        Settings::default(),
+        Support::Release,
+        1,
+    );
+    let m = &o.metrics;
+    assert!(o.error.is_none(), "{:?}", o.error);
+    let f = &m.force_after_grasp;
+    assert!(f.rmse.unwrap() <= 0.2, "force RMSE {:?}", f.rmse);
+    assert!((f.mean_reference.unwrap() - 2.0).abs() < 1e-9);
+    assert!(!m.dropped);
+    let slip = m.slip.as_ref().unwrap();
+    assert!(slip.translation_max_m <= 2e-3, "{slip:?}");
+    assert!(slip.rotation_max_deg <= 2.0, "{slip:?}");
+    // The true CoP (what the pads really feel) stays within the 10 mm
+    // threshold ≥ 95 % of the time after the grasp.
+    for c in m.true_cop_after_grasp.as_ref().unwrap() {
+        assert!(c.within_dead_zone.unwrap() >= 0.95, "{c:?}");
+    }
+    // Every tracking node met its hard rows.
+    assert_eq!(m.tracking_least_squares, 0);
+    assert!(m.tracking_max_hard_residual < 1e-8);
+}
+
+#[test]
+fn exp2_reference_steps_up_and_down_and_the_force_follows() {
+    let o = run(
+        "exp2_vertical.plan.json",
+        Settings::default(),
+        Support::Release,
+        1,
+    );
+    assert!(o.error.is_none(), "{:?}", o.error);
+    let track: Vec<_> = o
+        .samples
+        .iter()
+        .filter(|s| s.phase == "track" || s.phase == "hold")
+        .collect();
+    let first = track.first().unwrap().force_reference;
+    let (kmax, peak) = track
+        .iter()
+        .enumerate()
+        .map(|(k, s)| (k, s.force_reference))
+        .fold((0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
+    let last = track.last().unwrap().force_reference;
+    assert!(peak > first + 0.3, "reference {first} → peak {peak}");
+    assert!(last < peak - 0.3, "reference peak {peak} → end {last}");
+    // The measured mean force follows: within 0.25 N of the peak reference
+    // over the last 0.3 s at the peak.
+    let at_peak: Vec<f64> = track
+        .iter()
+        .take(kmax + 1)
+        .rev()
+        .take_while(|s| s.force_reference == peak)
+        .map(|s| s.force_mean)
+        .collect();
+    let tail = &at_peak[..at_peak.len().min(25)];
+    let mean = tail.iter().sum::<f64>() / tail.len() as f64;
+    assert!(
+        (mean - peak).abs() < 0.25,
+        "force {mean} at reference {peak}"
+    );
+}
+
+#[test]
+fn exp4_tilted_box_hybrid_holds_where_force_only_slips() {
+    let hybrid = run(
+        "exp4_lift_tilted.plan.json",
+        Settings {
+            misalign_deg: 10.0,
+            force_override: Some(2.0),
+            ..Settings::default()
+        },
+        Support::Table,
+        1,
+    );
+    let force_only = run(
+        "exp4_lift_tilted.plan.json",
+        Settings {
+            controller: Controller::ForceOnly,
+            misalign_deg: 10.0,
+            force_override: Some(2.0),
+            ..Settings::default()
+        },
+        Support::Table,
+        1,
+    );
+    let h = hybrid.metrics.slip.clone().unwrap();
+    let f = force_only.metrics.slip.clone().unwrap();
+    assert!(hybrid.error.is_none(), "{:?}", hybrid.error);
+    assert!(
+        h.translation_max_m <= 2e-3 && h.rotation_max_deg <= 2.0,
+        "{h:?}"
+    );
+    assert!(
+        f.translation_max_m > 3.0 * h.translation_max_m && f.rotation_max_deg > 5.0,
+        "force-only {f:?} vs hybrid {h:?}"
+    );
+}
+
+fn padgrip() -> Command {
+    Command::cargo_bin("padgrip").unwrap()
+}
+
+fn execute(plan: &Path) -> (Option<i32>, String, String) {
+    let out = padgrip()
+        .current_dir(root())
+        .args(["execute", "-q"])
+        .arg(plan)
+        .output()
+        .unwrap();
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn the_same_seed_gives_the_same_run() {
+    let plan = root().join("plans/exp3_lift_vertical.plan.json");
+    let (c1, a, e1) = execute(&plan);
+    let (c2, b, _) = execute(&plan);
+    assert_eq!(c1, Some(0), "{e1}");
+    assert_eq!(c2, Some(0));
+    assert_eq!(a, b);
+    let m: Value = serde_json::from_str(&a).unwrap();
+    assert_eq!(m["dropped"], false);
+}
+
+fn edited_plan(edit: impl Fn(&mut Value)) -> (tempfile::TempDir, PathBuf) {
+    let text = std::fs::read_to_string(root().join("plans/exp1_horizontal.plan.json")).unwrap();
+    let mut v: Value = serde_json::from_str(&text).unwrap();
+    edit(&mut v);
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("plan.json");
+    std::fs::write(&p, serde_json::to_string_pretty(&v).unwrap()).unwrap();
+    (dir, p)
+}
+
+#[test]
+fn a_plan_for_another_robot_is_refused_before_motion() {
+    let (_d, p) = edited_plan(|v| {
+        v["joints"][0] = Value::from("LShoulderYaw");
+    });
+    let (code, out, err) = execute(&p);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("another robot"), "{err}");
+    assert!(err.contains("LShoulderYaw"), "{err}");
+    assert!(out.is_empty(), "nothing ran: {out}");
+}
+
+#[test]
+fn a_corrupt_plan_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("plan.json");
+    let text = std::fs::read_to_string(root().join("plans/exp1_horizontal.plan.json")).unwrap();
+    std::fs::write(&p, &text[..text.len() / 2]).unwrap();
+    let (code, out, err) = execute(&p);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("plan.json"), "{err}");
+    assert!(out.is_empty());
+}
+
+#[test]
+fn an_unknown_plan_format_is_refused() {
+    let (_d, p) = edited_plan(|v| {
+        v["format"] = Value::from("padgrip.plan/9");
+    });
+    let (code, _, err) = execute(&p);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("padgrip.plan/9"), "{err}");
+}
+
+#[test]
+fn a_plan_outside_the_joint_limits_is_refused() {
+    let (_d, p) = edited_plan(|v| {
+        v["nodes"][3]["q"][0] = Value::from(3.0);
+    });
+    let (code, _, err) = execute(&p);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("node 3"), "{err}");
+}
+
+#[test]
+fn the_run_log_is_written_and_closed() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("run.mcap");
+    let out = padgrip()
+        .current_dir(root())
+        .args([
+            "execute",
+            "-q",
+            "plans/exp3_lift_vertical.plan.json",
+            "--log",
+        ])
+        .arg(&log)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    let bytes = std::fs::read(&log).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let topics: Vec<String> = summary.channels.values().map(|c| c.topic.clone()).collect();
+    for t in [
+        "/joints/command",
+        "/pads/left",
+        "/control",
+        "/truth",
+        "/events",
+    ] {
+        assert!(topics.iter().any(|x| x == t), "{t} in {topics:?}");
+    }
+    let n = mcap::MessageStream::new(&bytes).unwrap().count();
+    assert!(n > 500, "{n} messages");
+    // No partial file left behind.
+    let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+    assert_eq!(left.len(), 1);
+}
