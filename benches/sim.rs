@@ -143,3 +143,62 @@ fn mount_solve_warm(b: divan::Bencher) {
         black_box(s.tilt)
     });
 }
+
+/// The full scene (both arms on their servos, both mounted pads squeezing
+/// the exp3 box on its table, the box, the load cells), settled first:
+/// one integration step (1/1020 s) and one 85 Hz control period (12 steps).
+fn full_scene() -> (padgrip::robot::Robot, padgrip::sim::scene::Scene) {
+    use padgrip::control::tracking::{PadCommand, Settings, Tracker};
+    use padgrip::plan::file::Plan;
+    use padgrip::robot::Robot;
+    use padgrip::sim::scene::{BoxParams, Scene, SceneParams};
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let robot = Robot::load(&root.join("robots/nao.yaml")).unwrap();
+    let plan = Plan::load(&root.join("plans/exp3_lift_vertical.plan.json")).unwrap();
+    let b = &plan.box_;
+    let params = SceneParams::new(
+        &robot,
+        BoxParams {
+            mass: b.mass,
+            size: b.size,
+            com_offset: b.com_offset,
+            side_tilt_deg: b.side_tilt_deg,
+        },
+        b.mu,
+        1,
+    );
+    let mut tr = Tracker::new(&robot, Settings::default()).unwrap();
+    let mut q = Vec::new();
+    let cmd = |ds| PadCommand {
+        ds,
+        rotation: nalgebra::Matrix3::identity(),
+    };
+    tr.solve(&robot, &plan.nodes[0].q, &[cmd(0.0), cmd(0.0)], &mut q)
+        .unwrap();
+    let mut scene = Scene::new(&robot, params, &q, &plan.nodes[0].box_.to_isometry()).unwrap();
+    tr.solve(
+        &robot,
+        &plan.nodes[0].q,
+        &[cmd(-0.005), cmd(-0.005)],
+        &mut q,
+    )
+    .unwrap();
+    scene.set_command(&q);
+    scene.advance(&robot, 1.0).unwrap();
+    assert!(scene.truth().normal_force.iter().all(|f| *f > 1.0));
+    (robot, scene)
+}
+
+#[divan::bench]
+fn scene_step(b: divan::Bencher) {
+    let (robot, scene) = full_scene();
+    b.with_inputs(|| scene.clone())
+        .bench_local_refs(|s| s.step(black_box(&robot)).unwrap());
+}
+
+#[divan::bench]
+fn scene_control_period(b: divan::Bencher) {
+    let (robot, scene) = full_scene();
+    b.with_inputs(|| scene.clone())
+        .bench_local_refs(|s| s.advance(black_box(&robot), 1.0 / 85.0).unwrap());
+}

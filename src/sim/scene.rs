@@ -440,12 +440,18 @@ impl Scene {
         }
     }
 
-    /// Start moving the support down (the experimenter takes the table
-    /// away); it is gone once 5 cm below where it was.
+    /// Start lowering the support at `release_speed` (the experimenter
+    /// takes the table away, handing the box's weight to the pads); it is
+    /// gone once 5 cm below where it was. A box not held rides down on it.
     pub fn release_support(&mut self) {
         if self.support_release.is_none() {
             self.support_release = self.support_z;
         }
+    }
+
+    /// Take the support away at once (the box falls unless held).
+    pub fn remove_support(&mut self) {
+        self.support_z = None;
     }
 
     /// Box frame pose, world.
@@ -679,6 +685,11 @@ impl Scene {
         self.support_force = 0.0;
         if let Some(z0) = self.support_z {
             let sp = &self.params.support;
+            let v_support = if self.support_release.is_some() {
+                -sp.release_speed
+            } else {
+                0.0
+            };
             for c in &self.shape.corners {
                 let x = (bp * Point3::from(*c)).coords;
                 let pen = z0 - x.z;
@@ -687,7 +698,9 @@ impl Scene {
                 }
                 let r = x - self.com;
                 let v = self.velocity + self.angular_velocity.cross(&r);
-                let fn_ = (sp.stiffness * pen - sp.damping * v.z).max(0.0);
+                // Damping on the velocity relative to the (possibly
+                // descending) support.
+                let fn_ = (sp.stiffness * pen - sp.damping * (v.z - v_support)).max(0.0);
                 let vt = Vector3::new(v.x, v.y, 0.0);
                 let speed = vt.norm();
                 let cf = sp.friction * fn_ / speed.max(sp.slip_velocity);
