@@ -16,6 +16,7 @@ pub mod io;
 pub mod math;
 pub mod pad;
 pub mod plan;
+pub mod plot;
 pub mod robot;
 pub mod sensing;
 pub mod sim;
