@@ -189,9 +189,39 @@ fn horizontal_series_lands_on_the_middle_row() {
 }
 
 #[test]
+fn labelled_series_gets_a_legend_sample() {
+    let (w, h) = (640, 400);
+    let mut c = flat_chart();
+    let a = c.plot_area(w, h).unwrap();
+    let mid = a.top as f64 + a.height as f64 / 2.0;
+    // Longest horizontal run of series-coloured pixels away from the data row.
+    let legend_run = |c: &Chart| {
+        let pm = decode(&c.png(w, h).unwrap());
+        let mut best = 0;
+        for y in (0..h).filter(|&y| (y as f64 + 0.5 - mid).abs() > 4.0) {
+            let mut run = 0;
+            for x in 0..w {
+                run = if is_color(rgb(&pm, x, y), RED) {
+                    run + 1
+                } else {
+                    0
+                };
+                best = best.max(run);
+            }
+        }
+        best
+    };
+    assert_eq!(legend_run(&c), 0);
+    c.series[0].label = "y = 1".into();
+    // The sample is a 28 px line (allow ±2 px for its anti-aliased ends).
+    let run = legend_run(&c);
+    assert!((26..=30).contains(&run), "legend sample run {run} px");
+}
+
+#[test]
 fn nan_breaks_the_line() {
     let mut c = flat_chart();
-    // y = 0.5 x / 5 ... a sloped line on [0, 10] with x = 5 missing.
+    // A sloped line on [0, 10] with the point at x = 5 missing.
     c.series[0].points = (0..=10)
         .map(|i| {
             let x = i as f64;
@@ -391,5 +421,54 @@ fn same_input_same_bytes_and_stack_height() {
             stack_png(&[force, cop], 800, 360).unwrap(),
         )
         .unwrap();
+    }
+}
+
+mod never_panics {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn coord() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            4 => -10.0f64..10.0,
+            1 => prop::num::f64::ANY,
+            1 => Just(f64::NAN),
+            1 => prop::sample::select(vec![f64::INFINITY, f64::NEG_INFINITY, 1e300, -1e300, 0.0]),
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        #[test]
+        fn any_points_give_a_png_or_an_error(
+            pts in prop::collection::vec((coord(), coord()), 0..40),
+            dashed in any::<bool>(),
+            yr in prop::option::of((coord(), coord())),
+        ) {
+            let c = Chart {
+                title: "fuzz".into(),
+                series: vec![Series {
+                    label: "s".into(),
+                    points: pts.iter().map(|&(x, y)| [x, y]).collect(),
+                    color: RED,
+                    dashed,
+                }],
+                hlines: vec![HLine { y: 0.5, label: "h".into(), color: [0, 0, 200] }],
+                bands: vec![Band { y0: f64::NEG_INFINITY, y1: 0.0, color: [0, 200, 0] }],
+                y_range: yr,
+                ..Chart::default()
+            };
+            let any_finite = pts.iter().any(|p| p.0.is_finite() && p.1.is_finite());
+            match c.png(320, 200) {
+                Ok(png) => {
+                    prop_assert!(any_finite);
+                    let pm = decode(&png);
+                    prop_assert_eq!((pm.width(), pm.height()), (320, 200));
+                }
+                Err(PlotError::NoData { .. }) => prop_assert!(!any_finite),
+                Err(PlotError::EmptyRange { .. }) => {}
+                Err(e) => prop_assert!(false, "unexpected error {}", e),
+            }
+        }
     }
 }

@@ -295,7 +295,9 @@ fn tick_labels(ticks: &[f64], step: Step) -> Vec<String> {
         .iter()
         .map(|&t| {
             let t = if t == 0.0 { 0.0 } else { t };
-            if scientific {
+            if scientific && t == 0.0 {
+                "0".to_string()
+            } else if scientific {
                 let top = if max > 0.0 {
                     max.log10().floor() as i32
                 } else {
@@ -961,5 +963,54 @@ fn draw_series(pm: &mut Pixmap, l: &Layout, s: &Series, clip: &Mask) {
                 Some(clip),
             );
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn labels(lo: f64, hi: f64, target: usize) -> Vec<String> {
+        let step = best_step(lo, hi, target, false).expect("a step");
+        tick_labels(&step.ticks(lo, hi, false), step)
+    }
+
+    #[test]
+    fn tick_labels_use_the_step_decimals() {
+        assert_eq!(labels(0.0, 0.3, 4), ["0.0", "0.1", "0.2", "0.3"]);
+        assert_eq!(labels(0.0, 0.15, 4), ["0.00", "0.05", "0.10", "0.15"]);
+        assert_eq!(labels(-0.2, 0.2, 3), ["-0.2", "0.0", "0.2"]);
+        assert_eq!(labels(0.0, 40.0, 5), ["0", "10", "20", "30", "40"]);
+        assert_eq!(labels(0.0, 3e6, 4), ["0", "1e6", "2e6", "3e6"]);
+        assert_eq!(labels(0.0, 2e-7, 3), ["0", "1e-7", "2e-7"]);
+        assert_eq!(labels(1e-7, 2e-7, 3), ["1.0e-7", "1.5e-7", "2.0e-7"]);
+    }
+
+    #[test]
+    fn auto_range_rounds_outwards() {
+        // [0, 10] + 5 % = [-0.5, 10.5], span 11, step ~0.55 -> 0.5.
+        assert_eq!(auto_range(0.0, 10.0), Some((-0.5, 10.5)));
+        // Constant 1: ±10 %, step 0.01.
+        let (lo, hi) = auto_range(1.0, 1.0).unwrap();
+        assert!(
+            (lo - 0.9).abs() < 1e-15 && (hi - 1.1).abs() < 1e-15,
+            "{lo} {hi}"
+        );
+        assert_eq!(auto_range(0.0, 0.0), Some((-1.0, 1.0)));
+        assert_eq!(auto_range(-f64::MAX, f64::MAX), None);
+    }
+
+    #[test]
+    fn clipping_keeps_inside_parts() {
+        let r = (0.0, 0.0, 10.0, 10.0);
+        assert_eq!(
+            clip_segment((-5.0, 5.0), (15.0, 5.0), r),
+            Some(((0.0, 5.0), (10.0, 5.0)))
+        );
+        assert_eq!(
+            clip_segment((2.0, 2.0), (3.0, 3.0), r),
+            Some(((2.0, 2.0), (3.0, 3.0)))
+        );
+        assert_eq!(clip_segment((-5.0, -1.0), (15.0, -1.0), r), None);
     }
 }
