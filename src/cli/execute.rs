@@ -75,6 +75,12 @@ pub struct Args {
     /// Also write the metrics JSON to this file.
     #[arg(long)]
     pub metrics: Option<PathBuf>,
+    /// Write the figure (force, CoP distance, slip against time) as PNG.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// Title of the figure (default: the plan's file name).
+    #[arg(long)]
+    pub title: Option<String>,
     /// Write the per-period samples as CSV.
     #[arg(long)]
     pub samples: Option<PathBuf>,
@@ -279,6 +285,17 @@ pub fn run(a: Args) -> Result<(), CliError> {
     }
     if let Some(p) = &a.metrics {
         write_file(p, json.as_bytes())?;
+    }
+    if let Some(p) = &a.plot {
+        let title = a.title.clone().unwrap_or_else(|| {
+            a.plan
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default()
+        });
+        let png = crate::exec::figure::png(&outcome, &title, settings.alignment.dead_zone)
+            .map_err(|e| CliError::job(format!("plot: {e}")))?;
+        write_file(p, &png)?;
     }
     if let Some(p) = &a.samples {
         write_file(p, samples_csv(&outcome).as_bytes())?;

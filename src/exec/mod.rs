@@ -21,6 +21,7 @@
 //! CoPs are within the dead zone), `track` (segment by segment with the
 //! plan's force references), `hold` (at the last node).
 
+pub mod figure;
 pub mod log;
 pub mod metrics;
 pub mod sim_target;

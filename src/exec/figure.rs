@@ -1,0 +1,127 @@
+//! The paper-style figure of a run (Figs. 12–15): normal forces with the
+//! force reference, CoP distances with the 10 mm threshold, and (simulator)
+//! the box's slip relative to the pads, stacked against time.
+
+use super::Outcome;
+use crate::plot::{Band, Chart, HLine, PlotError, Series, stack_png};
+
+const LEFT: [u8; 3] = [31, 119, 180];
+const RIGHT: [u8; 3] = [214, 39, 40];
+const REF: [u8; 3] = [40, 40, 40];
+const TRUE_L: [u8; 3] = [120, 170, 220];
+const TRUE_R: [u8; 3] = [240, 140, 140];
+
+fn series(label: &str, color: [u8; 3], dashed: bool, points: Vec<[f64; 2]>) -> Series {
+    Series {
+        label: label.into(),
+        points,
+        color,
+        dashed,
+    }
+}
+
+/// The figure as PNG bytes; `title` heads the first panel.
+pub fn png(outcome: &Outcome, title: &str, dead_zone: f64) -> Result<Vec<u8>, PlotError> {
+    let s = &outcome.samples;
+    let t_end = s.last().map(|r| r.t).unwrap_or(1.0).max(1e-3);
+    let grasp = outcome.metrics.grasp_time;
+    let x = Some((0.0, t_end));
+    let pts = |f: &dyn Fn(&super::metrics::Sample) -> Option<f64>| -> Vec<[f64; 2]> {
+        s.iter().map(|r| [r.t, f(r).unwrap_or(f64::NAN)]).collect()
+    };
+    let mut force = Chart {
+        title: format!(
+            "{title}: normal force{}",
+            grasp
+                .map(|g| format!(" (grasped at {g:.2} s)"))
+                .unwrap_or_default()
+        ),
+        x_label: "time (s)".into(),
+        y_label: "force (N)".into(),
+        series: vec![
+            series("left", LEFT, false, pts(&|r| Some(r.force[0]))),
+            series("right", RIGHT, false, pts(&|r| Some(r.force[1]))),
+            series("reference", REF, true, pts(&|r| Some(r.force_reference))),
+        ],
+        x_range: x,
+        ..Chart::default()
+    };
+    force.series.retain(|c| !c.points.is_empty());
+    let mut cop_series = vec![
+        series(
+            "left",
+            LEFT,
+            false,
+            pts(&|r| r.cop_distance[0].map(|d| d * 1e3)),
+        ),
+        series(
+            "right",
+            RIGHT,
+            false,
+            pts(&|r| r.cop_distance[1].map(|d| d * 1e3)),
+        ),
+    ];
+    let has_truth = s.iter().any(|r| r.true_cop_distance.is_some());
+    if has_truth {
+        cop_series.push(series(
+            "left (true)",
+            TRUE_L,
+            true,
+            pts(&|r| r.true_cop_distance.and_then(|d| d[0]).map(|d| d * 1e3)),
+        ));
+        cop_series.push(series(
+            "right (true)",
+            TRUE_R,
+            true,
+            pts(&|r| r.true_cop_distance.and_then(|d| d[1]).map(|d| d * 1e3)),
+        ));
+    }
+    let cop = Chart {
+        title: "CoP distance from the pad centre".into(),
+        x_label: "time (s)".into(),
+        y_label: "CoP distance (mm)".into(),
+        series: cop_series,
+        bands: vec![Band {
+            y0: 0.0,
+            y1: dead_zone * 1e3,
+            color: [200, 235, 200],
+        }],
+        hlines: vec![HLine {
+            y: dead_zone * 1e3,
+            label: format!("{:.0} mm", dead_zone * 1e3),
+            color: [0, 120, 0],
+        }],
+        x_range: x,
+        ..Chart::default()
+    };
+    let mut charts = vec![force, cop];
+    if s.iter().any(|r| r.slip_translation.is_some()) {
+        charts.push(Chart {
+            title: "box slip relative to the pads (ground truth)".into(),
+            x_label: "time (s)".into(),
+            y_label: "slip (mm, deg)".into(),
+            series: vec![
+                series(
+                    "translation (mm)",
+                    [148, 103, 189],
+                    false,
+                    pts(&|r| r.slip_translation.map(|v| v * 1e3)),
+                ),
+                series(
+                    "rotation (deg)",
+                    [255, 127, 14],
+                    false,
+                    pts(&|r| r.slip_rotation_deg),
+                ),
+            ],
+            hlines: vec![HLine {
+                y: 2.0,
+                label: "2 mm / 2 deg".into(),
+                color: [120, 120, 120],
+            }],
+            x_range: x,
+            ..Chart::default()
+        });
+    }
+    stack_png(&charts, 900, 300)
+}
