@@ -1,0 +1,682 @@
+//! `NaoTarget` against an in-process fake bridge (a TCP server on
+//! 127.0.0.1 in a thread) that records every request line and plays back
+//! joint states, plus the pad sources.
+
+use std::io::{BufRead, BufReader, Write};
+use std::net::{TcpListener, TcpStream};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use padgrip::exec::target::{PadSample, Target, TargetError};
+use padgrip::nao::protocol::{self, Reply, Request};
+use padgrip::nao::{NaoConfig, NaoTarget, PadSource, ReplayPads, SerialPads};
+use padgrip::pad::Side;
+use padgrip::sensing::wire::{Frame, encode};
+
+const NAO_ARMS: [&str; 10] = [
+    "LShoulderPitch",
+    "LShoulderRoll",
+    "LElbowYaw",
+    "LElbowRoll",
+    "LWristYaw",
+    "RShoulderPitch",
+    "RShoulderRoll",
+    "RElbowYaw",
+    "RElbowRoll",
+    "RWristYaw",
+];
+
+fn names(n: &[&str]) -> Vec<String> {
+    n.iter().map(|s| s.to_string()).collect()
+}
+
+/// How the fake misbehaves; `k` counts state requests from 1.
+#[derive(Debug, Clone, PartialEq)]
+enum Fault {
+    None,
+    /// Stop answering state requests from the k-th on (still answers stop
+    /// and stiffness).
+    SilentFromState(usize),
+    /// Close the connection on the k-th state request.
+    CloseAtState(usize),
+    /// Answer the k-th state request with a non-JSON line.
+    GarbageAtState(usize),
+    /// Answer the k-th state request with the previous request's seq.
+    WrongSeqAtState(usize),
+    /// Answer the k-th state request twice.
+    DuplicateAtState(usize),
+    /// Answer the k-th command with an error reply.
+    RejectCommand(usize),
+    /// Send this raw line as the hello reply.
+    RawHello(String),
+}
+
+struct Fake {
+    joints: Vec<String>,
+    limits: Option<Vec<[f64; 2]>>,
+    heartbeat_timeout: f64,
+    fault: Fault,
+    /// Played back in order by state replies; after the end, the last
+    /// commanded q (or zeros).
+    states: Vec<Vec<f64>>,
+}
+
+impl Fake {
+    fn new(joints: &[&str]) -> Self {
+        Self {
+            joints: names(joints),
+            limits: None,
+            heartbeat_timeout: 0.5,
+            fault: Fault::None,
+            states: Vec::new(),
+        }
+    }
+
+    fn fault(mut self, f: Fault) -> Self {
+        self.fault = f;
+        self
+    }
+}
+
+struct Bridge {
+    addr: String,
+    lines: Arc<Mutex<Vec<String>>>,
+    handle: Option<JoinHandle<()>>,
+}
+
+impl Bridge {
+    /// All lines received, once the client has disconnected.
+    fn finish(mut self) -> Vec<String> {
+        self.handle.take().unwrap().join().unwrap();
+        self.lines.lock().unwrap().clone()
+    }
+
+    fn lines_now(&self) -> Vec<String> {
+        self.lines.lock().unwrap().clone()
+    }
+}
+
+fn send(w: &mut TcpStream, r: &Reply) {
+    let _ = w.write_all(protocol::encode_reply(r).unwrap().as_bytes());
+}
+
+fn spawn(fake: Fake) -> Bridge {
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let addr = listener.local_addr().unwrap().to_string();
+    let lines = Arc::new(Mutex::new(Vec::new()));
+    let rec = lines.clone();
+    let handle = std::thread::spawn(move || {
+        let (stream, _) = listener.accept().unwrap();
+        let mut w = stream.try_clone().unwrap();
+        let mut r = BufReader::new(stream);
+        let t0 = Instant::now();
+        let (mut states, mut commands) = (0usize, 0usize);
+        let mut last_q = vec![0.0; fake.joints.len()];
+        let mut prev_seq = 0u64;
+        loop {
+            let mut line = String::new();
+            match r.read_line(&mut line) {
+                Ok(0) | Err(_) => return,
+                Ok(_) => {}
+            }
+            rec.lock().unwrap().push(line.clone());
+            let req = protocol::decode_request(line.as_bytes()).expect("client sent a valid line");
+            assert!(req.seq() > prev_seq, "client seq not increasing: {line}");
+            prev_seq = req.seq();
+            match req {
+                Request::Hello { seq, .. } => {
+                    if let Fault::RawHello(raw) = &fake.fault {
+                        let _ = w.write_all(raw.as_bytes());
+                        continue;
+                    }
+                    send(
+                        &mut w,
+                        &Reply::Hello {
+                            seq,
+                            bridge: "fake".into(),
+                            naoqi: "fake".into(),
+                            joints: fake.joints.clone(),
+                            limits: fake.limits.clone(),
+                            heartbeat_timeout: fake.heartbeat_timeout,
+                        },
+                    );
+                }
+                Request::Stiffness { seq, on, joints } => {
+                    send(&mut w, &Reply::Stiffness { seq, on, joints })
+                }
+                Request::Command { seq, q, .. } => {
+                    commands += 1;
+                    if fake.fault == Fault::RejectCommand(commands) {
+                        send(
+                            &mut w,
+                            &Reply::Error {
+                                seq: Some(seq),
+                                code: "naoqi".into(),
+                                message: "setAngles failed".into(),
+                            },
+                        );
+                    }
+                    last_q = q;
+                }
+                Request::State { seq } => {
+                    states += 1;
+                    let q = fake
+                        .states
+                        .get(states - 1)
+                        .cloned()
+                        .unwrap_or(last_q.clone());
+                    let reply = Reply::State {
+                        seq,
+                        t: t0.elapsed().as_secs_f64(),
+                        q,
+                    };
+                    match &fake.fault {
+                        Fault::SilentFromState(k) if states >= *k => {}
+                        Fault::CloseAtState(k) if states == *k => return,
+                        Fault::GarbageAtState(k) if states == *k => {
+                            let _ = w.write_all(b"\x00\x17garbage }{\n");
+                        }
+                        Fault::WrongSeqAtState(k) if states == *k => {
+                            let Reply::State { t, q, .. } = reply else {
+                                unreachable!()
+                            };
+                            send(&mut w, &Reply::State { seq: seq - 1, t, q });
+                        }
+                        Fault::DuplicateAtState(k) if states == *k => {
+                            send(&mut w, &reply);
+                            send(&mut w, &reply);
+                        }
+                        _ => send(&mut w, &reply),
+                    }
+                }
+                Request::Heartbeat { seq } => send(&mut w, &Reply::Heartbeat { seq }),
+                Request::Stop { seq } => send(&mut w, &Reply::Stop { seq }),
+            }
+        }
+    });
+    Bridge {
+        addr,
+        lines,
+        handle: Some(handle),
+    }
+}
+
+fn config(addr: &str) -> NaoConfig {
+    let mut c = NaoConfig::new(addr);
+    c.handshake_timeout = Duration::from_millis(500);
+    c
+}
+
+fn no_pads() -> Box<dyn PadSource> {
+    Box::new(ReplayPads::per_poll(Vec::new()))
+}
+
+fn types(lines: &[String]) -> Vec<String> {
+    lines
+        .iter()
+        .map(|l| {
+            protocol::decode_request(l.as_bytes())
+                .unwrap()
+                .kind()
+                .to_string()
+        })
+        .collect()
+}
+
+fn home() -> Vec<f64> {
+    vec![
+        1.087419, 0.187506, -1.490980, -1.172975, -0.203603, 1.087681, -0.185713, 1.491916,
+        1.173664, 0.201593,
+    ]
+}
+
+fn connect(b: &Bridge) -> NaoTarget {
+    NaoTarget::connect(config(&b.addr), &names(&NAO_ARMS), no_pads()).unwrap()
+}
+
+#[test]
+fn other_joint_names_are_refused_before_stiffness_or_motion() {
+    let mut other = NAO_ARMS;
+    other[4] = "LHand";
+    let b = spawn(Fake::new(&other));
+    let e = NaoTarget::connect(config(&b.addr), &names(&NAO_ARMS), no_pads())
+        .err()
+        .expect("must refuse");
+    match &e {
+        TargetError::Safety(m) => {
+            assert!(m.contains("LHand") && m.contains("LWristYaw"), "{m}")
+        }
+        other => panic!("{other:?}"),
+    }
+    assert_eq!(types(&b.finish()), ["hello"]);
+
+    // Same names, other order.
+    let mut swapped = NAO_ARMS;
+    swapped.swap(0, 5);
+    let b = spawn(Fake::new(&swapped));
+    let e = NaoTarget::connect(config(&b.addr), &names(&NAO_ARMS), no_pads())
+        .err()
+        .unwrap();
+    assert!(
+        matches!(&e, TargetError::Safety(m) if m.contains("another order")),
+        "{e}"
+    );
+    assert_eq!(types(&b.finish()), ["hello"]);
+}
+
+#[test]
+fn wrong_protocol_version_and_short_heartbeat_are_refused() {
+    let b = spawn(Fake::new(&NAO_ARMS).fault(Fault::RawHello(
+        "{\"v\":2,\"type\":\"hello\",\"seq\":1}\n".into(),
+    )));
+    let e = NaoTarget::connect(config(&b.addr), &names(&NAO_ARMS), no_pads())
+        .err()
+        .unwrap();
+    assert!(
+        matches!(&e, TargetError::Protocol(m) if m.contains("protocol version 2")),
+        "{e}"
+    );
+    assert_eq!(types(&b.finish()), ["hello"]);
+
+    let mut f = Fake::new(&NAO_ARMS);
+    f.heartbeat_timeout = 0.005; // below the 11.8 ms period
+    let b = spawn(f);
+    let e = NaoTarget::connect(config(&b.addr), &names(&NAO_ARMS), no_pads())
+        .err()
+        .unwrap();
+    assert!(matches!(e, TargetError::Safety(_)), "{e}");
+    assert_eq!(types(&b.finish()), ["hello"]);
+}
+
+#[test]
+fn commands_arrive_byte_identical_to_the_encoder_and_states_play_back() {
+    let mut f = Fake::new(&NAO_ARMS);
+    // begin's state, then one per tick.
+    f.states = (0..21)
+        .map(|k| home().iter().map(|x| x + 1e-3 * k as f64).collect())
+        .collect();
+    let played = f.states.clone();
+    let b = spawn(f);
+    let mut t = connect(&b);
+    assert_eq!(t.joint_names(), names(&NAO_ARMS).as_slice());
+    assert_eq!(t.info().naoqi, "fake");
+    let obs = t.begin(&home()).unwrap();
+    assert_eq!(obs.q, played[0]);
+    let mut sent = Vec::new();
+    let dt = 1.0 / 85.0;
+    let t0 = Instant::now();
+    for (k, expect) in played.iter().enumerate().skip(1) {
+        let q: Vec<f64> = home()
+            .iter()
+            .enumerate()
+            .map(|(j, x)| x + 0.01 * (k as f64 * 0.37 + j as f64).sin() / 3.0)
+            .collect();
+        t.command(&q).unwrap();
+        sent.push(q);
+        let obs = t.tick(dt).unwrap();
+        assert_eq!(&obs.q, expect);
+        assert!(obs.t >= k as f64 * dt - 1e-9, "obs.t {} at tick {k}", obs.t);
+    }
+    // 20 ticks paced to the period: at least 20 periods of wall time.
+    assert!(t0.elapsed().as_secs_f64() >= 19.0 * dt);
+    t.halt(true).unwrap();
+    drop(t);
+    let lines = b.finish();
+    let kinds = types(&lines);
+    assert_eq!(&kinds[..3], ["hello", "stiffness", "state"]);
+    assert_eq!(&kinds[kinds.len() - 2..], ["stop", "stiffness"]);
+    let commands: Vec<&String> = lines
+        .iter()
+        .filter(|l| l.contains("\"type\":\"command\""))
+        .collect();
+    assert_eq!(commands.len(), 20);
+    for (line, q) in commands.iter().zip(&sent) {
+        let seq = protocol::decode_request(line.as_bytes()).unwrap().seq();
+        assert_eq!(
+            line.as_str(),
+            protocol::render_command(seq, q, 0.2).unwrap(),
+            "command line differs from the encoder's"
+        );
+    }
+    // stiffness on first, off last
+    let stiff: Vec<Request> = lines
+        .iter()
+        .map(|l| protocol::decode_request(l.as_bytes()).unwrap())
+        .filter(|r| r.kind() == "stiffness")
+        .collect();
+    assert!(
+        matches!(&stiff[0], Request::Stiffness { on: true, joints, .. } if joints == &names(&NAO_ARMS))
+    );
+    assert!(matches!(&stiff[1], Request::Stiffness { on: false, .. }));
+}
+
+#[test]
+fn commands_are_clamped_to_announced_limits() {
+    let mut f = Fake::new(&NAO_ARMS[..2]);
+    f.limits = Some(vec![[-2.08567, 2.08567], [-0.314159, 1.32645]]);
+    let b = spawn(f);
+    let mut t = NaoTarget::connect(config(&b.addr), &names(&NAO_ARMS[..2]), no_pads()).unwrap();
+    t.begin(&[0.0, 0.0]).unwrap();
+    t.command(&[3.0, -1.0]).unwrap();
+    assert_eq!(t.last_command().unwrap(), &[2.08567, -0.314159]);
+    let obs = t.tick(1.0 / 85.0).unwrap();
+    assert_eq!(obs.q, vec![2.08567, -0.314159]);
+    t.halt(false).unwrap();
+    drop(t);
+    let lines = b.finish();
+    assert!(lines.contains(&protocol::render_command(4, &[2.08567, -0.314159], 0.2).unwrap()));
+}
+
+#[test]
+fn connection_lost_mid_run_is_a_connection_error_within_the_timeout() {
+    let b = spawn(Fake::new(&NAO_ARMS).fault(Fault::CloseAtState(4)));
+    let mut t = connect(&b);
+    t.begin(&home()).unwrap();
+    for _ in 0..2 {
+        t.command(&home()).unwrap();
+        t.tick(1.0 / 85.0).unwrap();
+    }
+    t.command(&home()).unwrap();
+    let t0 = Instant::now();
+    let e = t.tick(1.0 / 85.0).unwrap_err();
+    assert!(matches!(e, TargetError::Connection(_)), "{e}");
+    // EOF is seen at once, well inside the 3-period silence timeout plus
+    // the one-period sleep (generous bound for a loaded machine).
+    assert!(
+        t0.elapsed() < Duration::from_millis(500),
+        "{:?}",
+        t0.elapsed()
+    );
+    // Later calls fail cleanly, halt included.
+    assert!(matches!(
+        t.command(&home()),
+        Err(TargetError::Connection(_))
+    ));
+    assert!(matches!(t.halt(true), Err(TargetError::Connection(_))));
+    assert!(matches!(t.halt(true), Err(TargetError::Connection(_))));
+    drop(t);
+    b.finish();
+}
+
+#[test]
+fn silent_bridge_times_out_after_three_periods_and_halt_still_stops() {
+    let b = spawn(Fake::new(&NAO_ARMS).fault(Fault::SilentFromState(3)));
+    let mut t = connect(&b);
+    let silence = t.config().read_timeout;
+    assert_eq!(silence, Duration::from_secs_f64(3.0 / 85.0));
+    t.begin(&home()).unwrap();
+    t.command(&home()).unwrap();
+    t.tick(1.0 / 85.0).unwrap();
+    t.command(&home()).unwrap();
+    let t0 = Instant::now();
+    let e = t.tick(1.0 / 85.0).unwrap_err();
+    let waited = t0.elapsed();
+    assert!(
+        matches!(&e, TargetError::Timeout(m) if m.contains("state")),
+        "{e}"
+    );
+    // At least the silence budget passed (lower bound: deterministic).
+    assert!(waited >= silence, "{waited:?}");
+    let before = b.lines_now().len();
+    t.halt(true).unwrap();
+    t.halt(true).unwrap(); // again: stop re-sent, stiffness already off
+    drop(t);
+    let lines = b.finish();
+    assert_eq!(types(&lines[before..]), ["stop", "stiffness", "stop"]);
+}
+
+#[test]
+fn garbage_reply_is_a_protocol_error_and_the_connection_stays_usable_for_halt() {
+    let b = spawn(Fake::new(&NAO_ARMS).fault(Fault::GarbageAtState(2)));
+    let mut t = connect(&b);
+    t.begin(&home()).unwrap();
+    t.command(&home()).unwrap();
+    let e = t.tick(1.0 / 85.0).unwrap_err();
+    assert!(
+        matches!(&e, TargetError::Protocol(m) if m.contains("bad JSON") && m.contains("garbage")),
+        "{e}"
+    );
+    t.halt(true).unwrap();
+    drop(t);
+    let kinds = types(&b.finish());
+    assert_eq!(&kinds[kinds.len() - 2..], ["stop", "stiffness"]);
+}
+
+#[test]
+fn out_of_order_and_duplicated_replies_are_protocol_errors() {
+    let b = spawn(Fake::new(&NAO_ARMS).fault(Fault::WrongSeqAtState(3)));
+    let mut t = connect(&b);
+    t.begin(&home()).unwrap();
+    t.tick(1.0 / 85.0).unwrap();
+    let e = t.tick(1.0 / 85.0).unwrap_err();
+    assert!(
+        matches!(&e, TargetError::Protocol(m) if m.contains("out of order")),
+        "{e}"
+    );
+    t.halt(false).unwrap();
+    drop(t);
+    let kinds = types(&b.finish());
+    assert_eq!(kinds.last().unwrap(), "stop");
+
+    let b = spawn(Fake::new(&NAO_ARMS).fault(Fault::DuplicateAtState(2)));
+    let mut t = connect(&b);
+    t.begin(&home()).unwrap();
+    t.tick(1.0 / 85.0).unwrap();
+    let e = t.tick(1.0 / 85.0).unwrap_err();
+    assert!(
+        matches!(&e, TargetError::Protocol(m) if m.contains("duplicated")),
+        "{e}"
+    );
+    // halt skips the stale replies still in flight and gets its stop reply
+    t.halt(true).unwrap();
+    drop(t);
+    b.finish();
+}
+
+#[test]
+fn bridge_error_reply_is_a_remote_error() {
+    let b = spawn(Fake::new(&NAO_ARMS).fault(Fault::RejectCommand(2)));
+    let mut t = connect(&b);
+    t.begin(&home()).unwrap();
+    t.command(&home()).unwrap();
+    t.tick(1.0 / 85.0).unwrap();
+    t.command(&home()).unwrap();
+    let e = t.tick(1.0 / 85.0).unwrap_err();
+    assert!(
+        matches!(&e, TargetError::Remote(m) if m.contains("naoqi") && m.contains("setAngles failed") && m.contains("seq 6")),
+        "{e}"
+    );
+    t.halt(true).unwrap();
+    drop(t);
+    b.finish();
+}
+
+#[test]
+fn misuse_is_refused_without_sending() {
+    let b = spawn(Fake::new(&NAO_ARMS));
+    let mut t = connect(&b);
+    assert!(matches!(t.command(&home()), Err(TargetError::Safety(_))));
+    assert!(matches!(t.tick(0.01), Err(TargetError::Safety(_))));
+    assert!(matches!(t.begin(&[0.0]), Err(TargetError::Safety(_))));
+    t.begin(&home()).unwrap();
+    let mut bad = home();
+    bad[3] = f64::NAN;
+    assert!(matches!(&t.command(&bad), Err(TargetError::Safety(m)) if m.contains("LElbowRoll")));
+    assert!(matches!(
+        t.command(&home()[..9]),
+        Err(TargetError::Safety(_))
+    ));
+    t.halt(true).unwrap();
+    assert!(matches!(t.command(&home()), Err(TargetError::Safety(_))));
+    drop(t);
+    let kinds = types(&b.finish());
+    assert_eq!(kinds, ["hello", "stiffness", "state", "stop", "stiffness"]);
+}
+
+#[test]
+fn heartbeat_round_trips() {
+    let b = spawn(Fake::new(&NAO_ARMS));
+    let mut t = connect(&b);
+    let rtt = t.heartbeat().unwrap();
+    assert!(rtt < Duration::from_secs_f64(3.0 / 85.0) * 10);
+    drop(t);
+    assert_eq!(types(&b.finish()), ["hello", "heartbeat"]);
+}
+
+#[test]
+fn connect_to_nothing_is_a_connection_error() {
+    let l = TcpListener::bind("127.0.0.1:0").unwrap();
+    let addr = l.local_addr().unwrap().to_string();
+    drop(l);
+    let e = NaoTarget::connect(config(&addr), &names(&NAO_ARMS), no_pads())
+        .err()
+        .unwrap();
+    assert!(
+        matches!(&e, TargetError::Connection(m) if m.contains(&addr)),
+        "{e}"
+    );
+    let e = NaoTarget::connect(config("host:port"), &names(&NAO_ARMS), no_pads())
+        .err()
+        .unwrap();
+    assert!(
+        matches!(&e, TargetError::Connection(m) if m.contains("HOST[:PORT]")),
+        "{e}"
+    );
+}
+
+#[test]
+fn parse_addr_forms() {
+    use padgrip::nao::{DEFAULT_PORT, parse_addr};
+    assert_eq!(
+        parse_addr("nao.local"),
+        Ok(("nao.local".into(), DEFAULT_PORT))
+    );
+    assert_eq!(parse_addr("10.0.0.5:7000"), Ok(("10.0.0.5".into(), 7000)));
+    assert_eq!(parse_addr("[::1]:7000"), Ok(("::1".into(), 7000)));
+    assert_eq!(parse_addr("[::1]"), Ok(("::1".into(), DEFAULT_PORT)));
+    assert_eq!(parse_addr("fe80::1"), Ok(("fe80::1".into(), DEFAULT_PORT)));
+    assert!(parse_addr("").is_err());
+    assert!(parse_addr(":80").is_err());
+    assert!(parse_addr("nao:99999").is_err());
+}
+
+fn sample(t_us: u64, c: i32) -> PadSample {
+    PadSample {
+        t_us,
+        counts: [c, c + 1, c + 2],
+    }
+}
+
+#[test]
+fn replayed_pads_reach_the_observations_per_tick() {
+    let batches = vec![
+        vec![(Side::Left, sample(0, 10))],
+        vec![],
+        vec![
+            (Side::Left, sample(20_000, 30)),
+            (Side::Right, sample(21_000, 40)),
+        ],
+    ];
+    let b = spawn(Fake::new(&NAO_ARMS));
+    let mut t = NaoTarget::connect(
+        config(&b.addr),
+        &names(&NAO_ARMS),
+        Box::new(ReplayPads::per_poll(batches)),
+    )
+    .unwrap();
+    let o0 = t.begin(&home()).unwrap();
+    assert_eq!(o0.pads, [vec![sample(0, 10)], vec![]]);
+    assert_eq!(t.last_pad_sample_us(Side::Right), None);
+    let o1 = t.tick(1.0 / 85.0).unwrap();
+    assert_eq!(o1.pads, [vec![], vec![]]);
+    assert_eq!(t.last_pad_sample_us(Side::Left), Some(0));
+    let o2 = t.tick(1.0 / 85.0).unwrap();
+    assert_eq!(
+        o2.pads,
+        [vec![sample(20_000, 30)], vec![sample(21_000, 40)]]
+    );
+    assert_eq!(o2.latest(Side::Right), Some(&sample(21_000, 40)));
+    assert_eq!(t.last_pad_sample_us(Side::Left), Some(20_000));
+    assert_eq!(t.last_pad_sample_us(Side::Right), Some(21_000));
+    t.halt(true).unwrap();
+    drop(t);
+    b.finish();
+}
+
+#[test]
+fn timed_replay_releases_samples_by_their_time() {
+    let mut p = ReplayPads::timed(vec![
+        (Side::Right, sample(200_000, 2)),
+        (Side::Left, sample(0, 1)),
+    ]);
+    p.start(Instant::now()).unwrap();
+    assert_eq!(p.poll().unwrap(), vec![(Side::Left, sample(0, 1))]);
+    assert_eq!(p.poll().unwrap(), vec![]);
+    std::thread::sleep(Duration::from_millis(210));
+    assert_eq!(p.poll().unwrap(), vec![(Side::Right, sample(200_000, 2))]);
+}
+
+#[cfg(unix)]
+#[test]
+fn serial_pads_decode_a_byte_stream_with_monotonic_stamps() {
+    use std::os::unix::net::UnixStream;
+    let (mut tx, rx) = UnixStream::pair().unwrap();
+    let mut pads = SerialPads::from_reader(rx, "test-pipe");
+    let origin = Instant::now();
+    pads.start(origin).unwrap();
+    let frame = |seq: u16, fresh: u8| Frame {
+        seq,
+        fresh,
+        counts: [[seq as i32, -1, 2], [100, -200, 8_388_607]],
+    };
+    // Frame 0: both pads fresh; frame 1: only right cell 1 fresh; frame 2:
+    // nothing fresh; garbage between frames is skipped.
+    tx.write_all(&encode(&frame(0, 0x3F))).unwrap();
+    tx.write_all(b"\x01\x02junk").unwrap();
+    tx.write_all(&encode(&frame(1, 0b010_000))).unwrap();
+    tx.write_all(&encode(&frame(2, 0))).unwrap();
+    let mut got = Vec::new();
+    let until = Instant::now() + Duration::from_secs(2);
+    while got.len() < 3 && Instant::now() < until {
+        got.extend(pads.poll().unwrap());
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let sides: Vec<Side> = got.iter().map(|(s, _)| *s).collect();
+    assert_eq!(sides, [Side::Left, Side::Right, Side::Right]);
+    assert_eq!(got[0].1.counts, [0, -1, 2]);
+    assert_eq!(got[1].1.counts, [100, -200, 8_388_607]);
+    let bound = u64::try_from((Instant::now() - origin).as_micros()).unwrap();
+    for w in got.windows(2) {
+        assert!(w[0].1.t_us <= w[1].1.t_us);
+    }
+    assert!(got.iter().all(|(_, s)| s.t_us <= bound));
+    std::thread::sleep(Duration::from_millis(20));
+    assert_eq!(pads.stats().frames, 3);
+    assert_eq!(pads.stats().skipped_bytes, 6);
+    // The receiver goes away: every later poll is a connection error.
+    drop(tx);
+    let until = Instant::now() + Duration::from_secs(2);
+    let e = loop {
+        match pads.poll() {
+            Err(e) => break e,
+            Ok(v) => assert!(v.is_empty()),
+        }
+        assert!(Instant::now() < until, "no error after the stream ended");
+        std::thread::sleep(Duration::from_millis(2));
+    };
+    assert!(
+        matches!(&e, TargetError::Connection(m) if m.contains("test-pipe")),
+        "{e}"
+    );
+    assert!(matches!(pads.poll(), Err(TargetError::Connection(_))));
+}
+
+#[test]
+fn serial_port_that_does_not_exist_is_a_connection_error() {
+    let e = SerialPads::open("no-such-ttyPAD", 115_200).err().unwrap();
+    assert!(
+        matches!(&e, TargetError::Connection(m) if m.contains("ttyPAD")),
+        "{e}"
+    );
+}
