@@ -680,3 +680,68 @@ fn serial_port_that_does_not_exist_is_a_connection_error() {
         "{e}"
     );
 }
+
+/// The Rust client against the real `scripts/nao_bridge.py --fake` (skips
+/// without python3). Timeouts are widened so a loaded machine cannot make
+/// it flaky: this checks interoperability, the fake-bridge tests above
+/// check the timing rules.
+#[test]
+fn interoperates_with_the_python_bridge_in_fake_mode() {
+    use std::io::Read;
+    use std::process::{Command, Stdio};
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/scripts/nao_bridge.py");
+    let spawned = Command::new("python3")
+        .arg(script)
+        .args(["--fake", "--port", "0", "--release-hold", "0"])
+        .args(["--heartbeat-periods", "40"])
+        .stderr(Stdio::piped())
+        .spawn();
+    let Ok(mut child) = spawned else {
+        eprintln!("skipped: python3 not available");
+        return;
+    };
+    let mut err = BufReader::new(child.stderr.take().unwrap());
+    let mut first = String::new();
+    err.read_line(&mut first).unwrap();
+    let port: u16 = first
+        .split("listening on ")
+        .nth(1)
+        .and_then(|r| r.split_whitespace().next())
+        .and_then(|a| a.rsplit(':').next())
+        .and_then(|p| p.parse().ok())
+        .unwrap_or_else(|| panic!("bridge said {first:?}"));
+    let mut c = config(&format!("127.0.0.1:{port}"));
+    c.read_timeout = Duration::from_millis(500);
+    let mut t = NaoTarget::connect(c, &names(&NAO_ARMS), no_pads()).unwrap();
+    assert_eq!(t.info().naoqi, "fake");
+    assert_eq!(t.info().limits.as_ref().unwrap()[3], [-1.54462, -0.0349066]);
+    let o = t.begin(&home()).unwrap();
+    assert_eq!(o.q.len(), 10);
+    // The fake ALMotion moves at speed_fraction 0.2 x max speed (≥ 1.44
+    // rad/s) from mid-range; the farthest joint is 1.09 rad away, so
+    // 100 periods (1.18 s) reach home exactly.
+    let dt = 1.0 / 85.0;
+    let t0 = Instant::now();
+    let mut last = o;
+    for _ in 0..100 {
+        t.command(&home()).unwrap();
+        last = t.tick(dt).unwrap();
+    }
+    let mean_period = t0.elapsed().as_secs_f64() / 100.0;
+    for (a, b) in last.q.iter().zip(home()) {
+        assert!((a - b).abs() < 1e-12, "{a} vs {b}");
+    }
+    eprintln!(
+        "python bridge: mean tick {:.2} ms (period {:.2} ms), overruns {}",
+        mean_period * 1e3,
+        dt * 1e3,
+        t.overruns()
+    );
+    t.halt(true).unwrap();
+    drop(t);
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let mut log = String::new();
+    err.read_to_string(&mut log).unwrap();
+    assert!(log.contains("client padgrip"), "{log}");
+}
