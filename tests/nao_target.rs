@@ -244,7 +244,7 @@ fn other_joint_names_are_refused_before_stiffness_or_motion() {
         .err()
         .expect("must refuse");
     match &e {
-        TargetError::Safety(m) => {
+        TargetError::Refused(m) => {
             assert!(m.contains("LHand") && m.contains("LWristYaw"), "{m}")
         }
         other => panic!("{other:?}"),
@@ -259,7 +259,7 @@ fn other_joint_names_are_refused_before_stiffness_or_motion() {
         .err()
         .unwrap();
     assert!(
-        matches!(&e, TargetError::Safety(m) if m.contains("another order")),
+        matches!(&e, TargetError::Refused(m) if m.contains("another order")),
         "{e}"
     );
     assert_eq!(types(&b.finish()), ["hello"]);

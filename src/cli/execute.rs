@@ -9,7 +9,11 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use super::CliError;
 use crate::exec::log::RunLog;
 use crate::exec::sim_target::{SimTarget, Support, bench_calibration};
+use crate::exec::target::{Observation, Target, TargetError};
 use crate::exec::{self, Controller, ExecError, Outcome, Progress, Settings};
+use crate::nao::pads::{PadSource, ReplayPads, SerialPads};
+use crate::nao::protocol::render_command;
+use crate::nao::{NaoConfig, NaoTarget};
 use crate::plan::file::Plan;
 use crate::robot::Robot;
 use crate::sensing::reading::Calibration;
@@ -19,6 +23,8 @@ use crate::sim::scene::{BoxParams, SceneParams};
 pub enum TargetKind {
     /// The simulator (`docs/simulation.md`).
     Sim,
+    /// A NAO through `scripts/nao_bridge.py` (`docs/robot-protocol.md`).
+    Nao,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -84,9 +90,68 @@ pub struct Args {
     /// Write the per-period samples as CSV.
     #[arg(long)]
     pub samples: Option<PathBuf>,
+    /// NAO target: the bridge, HOST[:PORT] (default port 9560).
+    #[arg(long, value_name = "HOST[:PORT]")]
+    pub robot: Option<String>,
+    /// NAO target: serial port of the pad receiver (e.g. /dev/ttyACM0).
+    #[arg(long)]
+    pub pads: Option<String>,
+    /// NAO target: replay a recorded pad byte stream instead of `--pads`.
+    #[arg(long, conflicts_with = "pads")]
+    pub pads_replay: Option<PathBuf>,
+    /// Baud rate of `--pads`.
+    #[arg(long, default_value_t = 115_200)]
+    pub baud: u32,
+    /// NAO target: print the bridge command lines that would be sent, one
+    /// per control period, without connecting (the simulator stands in for
+    /// the robot and its pads, with its own bench calibration).
+    #[arg(long)]
+    pub dry_run: bool,
     /// No progress bar.
     #[arg(short, long)]
     pub quiet: bool,
+}
+
+/// Wraps a target and prints every command as the bridge line that would
+/// carry it (`--dry-run`).
+struct Printing<T: Target> {
+    inner: T,
+    seq: u64,
+    speed_fraction: f64,
+}
+
+impl<T: Target> Target for Printing<T> {
+    fn name(&self) -> &str {
+        "nao (dry run)"
+    }
+    fn joint_names(&self) -> &[String] {
+        self.inner.joint_names()
+    }
+    fn begin(&mut self, q_start: &[f64]) -> Result<Observation, TargetError> {
+        self.inner.begin(q_start)
+    }
+    fn command(&mut self, q: &[f64]) -> Result<(), TargetError> {
+        self.seq += 1;
+        let line = render_command(self.seq, q, self.speed_fraction)
+            .map_err(|e| TargetError::Protocol(e.to_string()))?;
+        let mut out = std::io::stdout().lock();
+        out.write_all(line.trim_end().as_bytes())
+            .and_then(|_| out.write_all(b"\n"))
+            .map_err(|e| TargetError::Connection(format!("stdout: {e}")))?;
+        self.inner.command(q)
+    }
+    fn tick(&mut self, dt: f64) -> Result<Observation, TargetError> {
+        self.inner.tick(dt)
+    }
+    fn halt(&mut self, release: bool) -> Result<(), TargetError> {
+        self.inner.halt(release)
+    }
+    fn truth(&self) -> Option<crate::exec::target::Truth> {
+        self.inner.truth()
+    }
+    fn grasp_established(&mut self) {
+        self.inner.grasp_established()
+    }
 }
 
 fn box_lift(plan: &Plan) -> f64 {
@@ -203,22 +268,67 @@ pub fn run(a: Args) -> Result<(), CliError> {
     scene
         .validate(robot.dof())
         .map_err(|e| CliError::input(format!("simulator: {e}")))?;
-    let calibration = match &a.calibration {
-        Some(p) => Calibration::load(p).map_err(CliError::input)?,
-        None => bench_calibration(&robot, &scene).map_err(CliError::job)?,
-    };
     let support = match a.support {
         SupportArg::Table => Support::Table,
         SupportArg::Release => Support::Release,
         SupportArg::Auto if box_lift(&plan) >= 0.01 => Support::Table,
         SupportArg::Auto => Support::Release,
     };
-    let mut target = SimTarget::new(
-        robot.clone(),
-        scene,
-        plan.nodes[0].box_.to_isometry(),
-        support,
-    );
+    let sim_calibration = |scene: &SceneParams| -> Result<Calibration, CliError> {
+        match &a.calibration {
+            Some(p) if a.target == TargetKind::Sim => Calibration::load(p).map_err(CliError::input),
+            _ => bench_calibration(&robot, scene).map_err(CliError::job),
+        }
+    };
+    let sim = |scene: SceneParams| {
+        SimTarget::new(
+            robot.clone(),
+            scene,
+            plan.nodes[0].box_.to_isometry(),
+            support,
+        )
+    };
+    let (mut target, calibration): (Box<dyn Target>, Calibration) = match a.target {
+        TargetKind::Sim => (Box::new(sim(scene.clone())), sim_calibration(&scene)?),
+        TargetKind::Nao if a.dry_run => (
+            Box::new(Printing {
+                inner: sim(scene.clone()),
+                seq: 0,
+                speed_fraction: NaoConfig::new("localhost").speed_fraction,
+            }),
+            sim_calibration(&scene)?,
+        ),
+        TargetKind::Nao => {
+            let addr = a.robot.as_deref().ok_or_else(|| {
+                CliError::input("--target nao needs --robot HOST[:PORT] (the bridge)")
+            })?;
+            let cal_path = a.calibration.as_ref().ok_or_else(|| {
+                CliError::input("--target nao needs --calibration FILE (padgrip calibrate)")
+            })?;
+            let calibration = Calibration::load(cal_path).map_err(CliError::input)?;
+            let pads: Box<dyn PadSource> = match (&a.pads, &a.pads_replay) {
+                (Some(port), _) => Box::new(SerialPads::open(port, a.baud).map_err(CliError::job)?),
+                (None, Some(file)) => {
+                    let bytes = std::fs::read(file)
+                        .map_err(|e| CliError::input(format!("{}: {e}", file.display())))?;
+                    Box::new(ReplayPads::from_wire(&bytes, settings.rate).map_err(CliError::input)?)
+                }
+                (None, None) => {
+                    return Err(CliError::input(
+                        "--target nao needs --pads PORT (or --pads-replay FILE)",
+                    ));
+                }
+            };
+            let t =
+                NaoTarget::connect(NaoConfig::new(addr), &plan.joints, pads).map_err(
+                    |e| match e {
+                        TargetError::Refused(m) => CliError::input(m),
+                        other => CliError::job(format!("nao target: {other}")),
+                    },
+                )?;
+            (Box::new(t), calibration)
+        }
+    };
     let mut log = match &a.log {
         Some(p) => Some(RunLog::create(p).map_err(CliError::input)?),
         None => None,
@@ -230,7 +340,7 @@ pub fn run(a: Args) -> Result<(), CliError> {
         // in one process); the first one keeps working.
         let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
     }
-    let tty = std::io::stderr().is_terminal() && !a.quiet;
+    let tty = std::io::stderr().is_terminal() && !a.quiet && !a.dry_run;
     let mut last_draw = std::time::Instant::now();
     let mut progress = |p: &Progress| {
         if tty && last_draw.elapsed().as_millis() >= 100 {
@@ -241,8 +351,9 @@ pub fn run(a: Args) -> Result<(), CliError> {
     };
     if !a.quiet {
         eprintln!(
-            "executing {} on sim ({}, support {}, seed {}, misalignment {}°)",
+            "executing {} on {} ({}, support {}, seed {}, misalignment {}°)",
             a.plan.display(),
+            target.name(),
             settings.controller.name(),
             support.name(),
             a.seed,
@@ -255,7 +366,7 @@ pub fn run(a: Args) -> Result<(), CliError> {
         &plan,
         &calibration,
         &settings,
-        &mut target,
+        target.as_mut(),
         log.as_mut(),
         &mut progress,
         &interrupt,
@@ -271,6 +382,10 @@ pub fn run(a: Args) -> Result<(), CliError> {
             }
             return Err(match e {
                 ExecError::Input(m) => CliError::input(m),
+                ExecError::Target {
+                    source: TargetError::Refused(m),
+                    ..
+                } => CliError::input(m),
                 other => CliError::job(other),
             });
         }
@@ -300,7 +415,9 @@ pub fn run(a: Args) -> Result<(), CliError> {
     if let Some(p) = &a.samples {
         write_file(p, samples_csv(&outcome).as_bytes())?;
     }
-    print!("{json}");
+    if !a.dry_run {
+        print!("{json}");
+    }
     if !a.quiet {
         eprintln!(
             "{:.1} s simulated in {:.2} s wall ({:.0}× real time)",

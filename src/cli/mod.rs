@@ -32,7 +32,7 @@ pub enum Command {
     Plan(plan::Args),
     /// Compare two plans (exit 1 when they differ beyond tolerance).
     Diff(diff::Args),
-    /// Execute a plan on the simulator with the hybrid or force-only controller.
+    /// Execute a plan on the simulator or a NAO (hybrid or force-only controller).
     Execute(execute::Args),
     /// Draw the limit curve (f_x = 0 slice) of a pad and the control lines.
     LimitCurve(limit_curve::Args),

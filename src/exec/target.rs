@@ -88,6 +88,10 @@ pub enum TargetError {
     /// The other side reported an error (e.g. NAOqi refused a command).
     #[error("remote error: {0}")]
     Remote(String),
+    /// The target does not fit the plan (e.g. other joint names); refused
+    /// before anything moved. The CLI exits 2 on it (bad input).
+    #[error("refused: {0}")]
+    Refused(String),
     /// A safety check tripped (watchdog, force ceiling, limits).
     #[error("safety stop: {0}")]
     Safety(String),

@@ -194,7 +194,7 @@ impl NaoTarget {
     /// but `hello` is sent before that check passes. Errors:
     /// `Connection` (address, connect), `Timeout` (no hello reply),
     /// `Protocol` (garbage, wrong version, bad limits), `Remote` (the
-    /// bridge refused), `Safety` (other joint names, or a bridge heartbeat
+    /// bridge refused), `Refused` (other joint names), `Safety` (a bridge heartbeat
     /// timeout shorter than the control period).
     pub fn connect(
         config: NaoConfig,
@@ -297,7 +297,7 @@ impl NaoTarget {
             } else {
                 format!("not on the robot: {missing:?}; not in the plan: {extra:?}")
             };
-            return Err(TargetError::Safety(format!(
+            return Err(TargetError::Refused(format!(
                 "refusing to move: the robot's joints {:?} differ from the plan's {:?} ({detail})",
                 info.joints, plan_joints
             )));
