@@ -1,0 +1,60 @@
+#!/usr/bin/env bash
+# Reproduce the paper's four experiments (§7) on the simulator and write
+# docs/experiments.md's results block and figures (docs/experiments/*.png).
+#
+#   scripts/reproduce-experiments.sh            # release build, all runs
+#   PADGRIP=./target/debug/padgrip scripts/reproduce-experiments.sh
+#
+# Runs (seed 1 throughout):
+#   exp1, exp2            hybrid controller, the plans' references
+#   exp3, exp4            hybrid and force-only, 10° initial misalignment,
+#                         the plans' references (3 N)
+#   squeeze sweep         exp3 and exp4, both controllers, constant squeeze
+#                         forces 2, 3, 4, 8 N, 10° misalignment
+# Needs: cargo, python3 (standard library only, for the table).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+if [[ -z "${PADGRIP:-}" ]]; then
+    cargo build --release --quiet
+    PADGRIP=./target/release/padgrip
+fi
+OUT=docs/experiments
+RUNS=${RUNS:-runs/experiments}
+mkdir -p "$OUT" "$RUNS"
+SEED=${SEED:-1}
+
+run() { # name plan [execute args...]
+    local name=$1 plan=$2
+    shift 2
+    echo "== $name: padgrip execute $plan $*" >&2
+    # A run that loses the box exits 1 but still writes its metrics.
+    "$PADGRIP" execute "$plan" --seed "$SEED" -q \
+        --metrics "$RUNS/$name.json" --samples "$RUNS/$name.csv" "$@" >/dev/null || true
+}
+
+run exp1_hybrid plans/exp1_horizontal.plan.json --plot "$OUT/exp1_hybrid.png" --title "Exp. 1 hybrid"
+run exp2_hybrid plans/exp2_vertical.plan.json --plot "$OUT/exp2_hybrid.png" --title "Exp. 2 hybrid"
+for e in 3 4; do
+    plan=$(ls plans/exp${e}_*.plan.json)
+    for c in hybrid force-only; do
+        run "exp${e}_${c}" "$plan" --controller "$c" --misalign-deg 10 \
+            --plot "$OUT/exp${e}_${c}.png" --title "Exp. $e $c, 10 deg"
+    done
+done
+for e in 3 4; do
+    plan=$(ls plans/exp${e}_*.plan.json)
+    for c in hybrid force-only; do
+        for f in 2 3 4 8; do
+            run "sweep_exp${e}_${c}_${f}N" "$plan" --controller "$c" --misalign-deg 10 --force "$f"
+        done
+    done
+done
+run exp4_force-only_2N_figure plans/exp4_lift_tilted.plan.json --controller force-only \
+    --misalign-deg 10 --force 2 --plot "$OUT/exp4_force-only_2N.png" \
+    --title "Exp. 4 force-only 2 N, 10 deg"
+run exp4_hybrid_2N_figure plans/exp4_lift_tilted.plan.json --controller hybrid \
+    --misalign-deg 10 --force 2 --plot "$OUT/exp4_hybrid_2N.png" \
+    --title "Exp. 4 hybrid 2 N, 10 deg"
+
+python3 scripts/experiments_table.py "$RUNS" docs/experiments.md "$SEED"
+echo "wrote docs/experiments.md and $OUT/*.png" >&2
