@@ -252,3 +252,27 @@ fn ls_update_paper_rule_is_the_uniform_line() {
     // The exact minimum needs less than the conservative line.
     assert!(req.requirement.squeeze.exact <= req.force + 1e-12);
 }
+
+/// The two readings of the paper's 10 mm dead zone: shifted (continuous,
+/// K_c·(d − 10 mm)) and gate (K_c·d beyond 10 mm): closed forms at 5, 10,
+/// 10.001 and 15 mm, to 1e-15.
+#[test]
+fn dead_zone_shapes() {
+    use padgrip::control::alignment::{self, DeadZone};
+    let s = alignment::Settings::default();
+    let g = alignment::Settings {
+        shape: DeadZone::Gate,
+        ..s
+    };
+    let at =
+        |d: f64, st: &alignment::Settings| alignment::angle(&nalgebra::Vector2::new(d, 0.0), st);
+    for d in [0.005, 0.010] {
+        assert_eq!(at(d, &s), 0.0);
+        assert_eq!(at(d, &g), 0.0);
+    }
+    assert!((at(0.015, &s) - s.gain * 0.005).abs() < 1e-15);
+    assert!((at(0.015, &g) - s.gain * 0.015).abs() < 1e-15);
+    // Shifted is continuous at the threshold, the gate jumps by K_c·10 mm.
+    assert!(at(0.010_001, &s) < 1e-5);
+    assert!((at(0.010_001, &g) - s.gain * 0.010_001).abs() < 1e-15);
+}

@@ -7,6 +7,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use super::CliError;
+use crate::control::alignment::DeadZone;
 use crate::exec::log::RunLog;
 use crate::exec::sim_target::{SimTarget, Support, bench_calibration};
 use crate::exec::target::{Observation, Target, TargetError};
@@ -33,6 +34,14 @@ pub enum ControllerArg {
     Hybrid,
     /// The force integral loop alone.
     ForceOnly,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum DeadZoneArg {
+    /// Δθ = K_c·max(0, |p_c| − 10 mm): continuous at the threshold.
+    Shifted,
+    /// Δθ = K_c·|p_c| beyond 10 mm, 0 inside (jumps at the threshold).
+    Gate,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -64,6 +73,9 @@ pub struct Args {
     /// Initial misalignment: each pad's normal turned downward by this, deg.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub misalign_deg: f64,
+    /// Shape of the alignment loop's 10 mm dead zone.
+    #[arg(long, value_enum, default_value_t = DeadZoneArg::Shifted)]
+    pub align_dead_zone: DeadZoneArg,
     /// Track this constant squeeze force, N, instead of the plan's references.
     #[arg(long)]
     pub force: Option<f64>,
@@ -250,6 +262,13 @@ pub fn run(a: Args) -> Result<(), CliError> {
         },
         misalign_deg: a.misalign_deg,
         force_override: a.force,
+        alignment: crate::control::alignment::Settings {
+            shape: match a.align_dead_zone {
+                DeadZoneArg::Shifted => DeadZone::Shifted,
+                DeadZoneArg::Gate => DeadZone::Gate,
+            },
+            ..crate::control::alignment::Settings::default()
+        },
         ..Settings::default()
     };
     settings.validate().map_err(CliError::input)?;

@@ -42,6 +42,20 @@ pub struct Settings {
     pub dead_zone: f64,
     /// Largest Δθ per step, rad (default 0.035 ≈ 2°).
     pub max_step: f64,
+    /// Shape of the dead zone g (default [`DeadZone::Shifted`]).
+    pub shape: DeadZone,
+}
+
+/// The two readings of the paper's "dead zone with a threshold of 10 mm".
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum DeadZone {
+    /// `g(x) = max(0, x − threshold)`: continuous, Δθ grows from zero at
+    /// the threshold (padgrip's default).
+    #[default]
+    Shifted,
+    /// `g(x) = x` beyond the threshold, 0 inside: Δθ jumps to `K_c ×
+    /// threshold` as the CoP crosses it (a gate on the error).
+    Gate,
 }
 
 impl Default for Settings {
@@ -50,6 +64,7 @@ impl Default for Settings {
             gain: 2.0,
             dead_zone: 0.010,
             max_step: 0.035,
+            shape: DeadZone::Shifted,
         }
     }
 }
@@ -100,7 +115,12 @@ pub fn axis(cop: &Vector2<f64>) -> Option<Vector2<f64>> {
 
 /// The alignment law's angle before the clamp: `K_c · g(‖p_c‖)`.
 pub fn angle(cop: &Vector2<f64>, s: &Settings) -> f64 {
-    s.gain * (cop.norm() - s.dead_zone).max(0.0)
+    let d = cop.norm();
+    match s.shape {
+        DeadZone::Shifted => s.gain * (d - s.dead_zone).max(0.0),
+        DeadZone::Gate if d > s.dead_zone => s.gain * d,
+        DeadZone::Gate => 0.0,
+    }
 }
 
 /// One alignment step for a measured CoP (pad frame, m).
