@@ -13,19 +13,9 @@
 //! executor converts them with its calibration, so a simulator and a robot
 //! feed the same sensing code.
 
-use nalgebra::{Isometry3, Vector3};
-
 use crate::pad::Side;
-
-/// One raw sample of one pad's three load cells.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct PadSample {
-    /// Sample time on the target clock, µs since `begin` (integer, so that
-    /// recorded and replayed streams compare exactly).
-    pub t_us: u64,
-    /// Raw counts of cells 0, 1, 2.
-    pub counts: [i32; 3],
-}
+pub use crate::sensing::PadSample;
+pub use crate::sim::Truth;
 
 /// What the target reports once per control period.
 #[derive(Debug, Clone, PartialEq)]
@@ -45,31 +35,6 @@ impl Observation {
     pub fn latest(&self, side: Side) -> Option<&PadSample> {
         self.pads[side.index()].last()
     }
-}
-
-/// What only a simulator knows: the ground truth, logged beside the
-/// measurements and used for the slip and drop metrics.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Truth {
-    /// Box frame (the task's box frame: centre between the pads at
-    /// mid-height of the gripped faces), world.
-    pub box_pose: Isometry3<f64>,
-    /// Box centre-of-mass velocity, m/s, and angular velocity, rad/s, world.
-    pub box_linear_velocity: Vector3<f64>,
-    pub box_angular_velocity: Vector3<f64>,
-    /// Actual pad frames (after servo droop and the mount's tilt), world.
-    pub pad_poses: [Isometry3<f64>; 2],
-    /// Mount tilt (α, β) of each pad, rad.
-    pub mount_tilt: [[f64; 2]; 2],
-    /// True normal force of each pad's contact, N.
-    pub normal_force: [f64; 2],
-    /// True CoP of each pad's contact in the pad frame, m (None without
-    /// contact).
-    pub cop: [Option<[f64; 2]>; 2],
-    /// Box weight carried by the support (ground / table), N.
-    pub support_force: f64,
-    /// Actual joint angles (servo output after droop and backlash), rad.
-    pub q_actual: Vec<f64>,
 }
 
 /// Why a target stopped working. The executor stops motion, closes its log

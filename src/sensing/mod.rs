@@ -31,3 +31,13 @@ pub use wire::{Decoder, DecoderStats, Frame};
 
 /// Which pad (shared with the robot model: `crate::pad::Side`).
 pub use crate::pad::Side;
+
+/// One raw sample of one pad's three load cells.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PadSample {
+    /// Sample time on the target clock, µs since `begin` (integer, so that
+    /// recorded and replayed streams compare exactly).
+    pub t_us: u64,
+    /// Raw counts of cells 0, 1, 2.
+    pub counts: [i32; 3],
+}

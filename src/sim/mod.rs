@@ -1,10 +1,13 @@
-//! The simulated plant (DESIGN.md, "Simulation"). This module holds its
-//! physics core so far:
+//! The simulated plant (DESIGN.md, "Simulation"):
 //! - [`contact`]: pad–box contact as a pressure field over the pad disk
 //!   (elastic foundation at polar Gauss points, regularised Coulomb friction
 //!   per point), with the load each of the pad's three cells carries;
 //! - [`mount`]: the pad's compliant universal-joint mount (wave-disk spring,
-//!   ±25° hard stop), solved quasi-statically against the contact moment.
+//!   ±25° hard stop), solved quasi-statically against the contact moment
+//!   (the reference the scene's dynamic mount is tested against);
+//! - [`servo`]: the NAO's joint servos (lag, speed limit, droop, backlash);
+//! - [`scene`]: both arms, both mounted pads, the box on its support and
+//!   the load cells, integrated by a linearly implicit step.
 //!
 //! Frames and units follow DESIGN.md: SI, world = torso frame, pad frame
 //! origin at the centre of the contact face with +z into the object.
@@ -15,7 +18,7 @@ pub mod mount;
 pub mod scene;
 pub mod servo;
 
-use nalgebra::Vector3;
+use nalgebra::{Isometry3, Vector3};
 
 /// Why a simulator component could not be built.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -62,4 +65,29 @@ impl BodyVelocity {
     pub fn at(&self, x: &Vector3<f64>) -> Vector3<f64> {
         self.linear + self.angular.cross(&(x - self.point))
     }
+}
+
+/// What only a simulator knows: the ground truth, which the executor logs
+/// beside the measurements and uses for the slip and drop metrics.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Truth {
+    /// Box frame (the task's box frame: centre between the pads at
+    /// mid-height of the gripped faces), world.
+    pub box_pose: Isometry3<f64>,
+    /// Box centre-of-mass velocity, m/s, and angular velocity, rad/s, world.
+    pub box_linear_velocity: Vector3<f64>,
+    pub box_angular_velocity: Vector3<f64>,
+    /// Actual pad frames (after servo droop and the mount's tilt), world.
+    pub pad_poses: [Isometry3<f64>; 2],
+    /// Mount tilt (α, β) of each pad, rad.
+    pub mount_tilt: [[f64; 2]; 2],
+    /// True normal force of each pad's contact, N.
+    pub normal_force: [f64; 2],
+    /// True CoP of each pad's contact in the pad frame, m (None without
+    /// contact).
+    pub cop: [Option<[f64; 2]>; 2],
+    /// Box weight carried by the support (ground / table), N.
+    pub support_force: f64,
+    /// Actual joint angles (servo output after droop and backlash), rad.
+    pub q_actual: Vec<f64>,
 }

@@ -34,11 +34,11 @@ use rand_chacha::ChaCha8Rng;
 use super::contact::{ContactModel, ContactParams, ContactResult, FacePlane, PointMoments};
 use super::mount::{Mount, MountParams};
 use super::servo::ServoParams;
-use super::{BodyVelocity, SimError, param};
-use crate::exec::target::{PadSample, Truth};
+use super::{BodyVelocity, SimError, Truth, param};
 use crate::math::skew;
 use crate::pad::Side;
 use crate::robot::{Robot, Workspace};
+use crate::sensing::PadSample;
 use crate::sensing::model::{PadSensorModel, SensorParams};
 
 /// The box as simulated (the plan's `box` entry).
