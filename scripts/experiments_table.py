@@ -64,7 +64,7 @@ def main():
         "| CoP mean (mm) | CoP max (mm) | slip (mm) | slip (deg) | box |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for name in ["exp1_hybrid", "exp2_hybrid", "exp3_hybrid", "exp3_force-only", "exp4_hybrid", "exp4_force-only"]:
+    for name in ["exp1_hybrid", "exp1_hybrid_gate", "exp2_hybrid", "exp3_hybrid", "exp3_force-only", "exp4_hybrid", "exp4_force-only"]:
         lines.append(row(name, load(runs, name)))
     lines += [
         "",

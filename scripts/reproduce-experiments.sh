@@ -6,7 +6,8 @@
 #   PADGRIP=./target/debug/padgrip scripts/reproduce-experiments.sh
 #
 # Runs (seed 1 throughout):
-#   exp1, exp2            hybrid controller, the plans' references
+#   exp1, exp2            hybrid controller, the plans' references (exp1 also
+#                         with the alignment dead zone read as a gate)
 #   exp3, exp4            hybrid and force-only, 10° initial misalignment,
 #                         the plans' references (3 N)
 #   squeeze sweep         exp3 and exp4, both controllers, constant squeeze
@@ -33,6 +34,7 @@ run() { # name plan [execute args...]
 }
 
 run exp1_hybrid plans/exp1_horizontal.plan.json --plot "$OUT/exp1_hybrid.png" --title "Exp. 1 hybrid"
+run exp1_hybrid_gate plans/exp1_horizontal.plan.json --align-dead-zone gate
 run exp2_hybrid plans/exp2_vertical.plan.json --plot "$OUT/exp2_hybrid.png" --title "Exp. 2 hybrid"
 for e in 3 4; do
     plan=$(ls plans/exp${e}_*.plan.json)
