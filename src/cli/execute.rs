@@ -7,6 +7,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use super::CliError;
+use crate::contact::rules::Method;
 use crate::control::alignment::DeadZone;
 use crate::exec::log::RunLog;
 use crate::exec::sim_target::{SimTarget, Support, bench_calibration};
@@ -76,6 +77,10 @@ pub struct Args {
     /// Shape of the alignment loop's 10 mm dead zone.
     #[arg(long, value_enum, default_value_t = DeadZoneArg::Shifted)]
     pub align_dead_zone: DeadZoneArg,
+    /// Rule of the live limit-surface requirement (hybrid): exact,
+    /// uniform-line (the paper's LS equation), cop-line, ellipsoid, edge.
+    #[arg(long, default_value = "exact", value_parser = parse_method)]
+    pub ls_method: Method,
     /// Track this constant squeeze force, N, instead of the plan's references.
     #[arg(long)]
     pub force: Option<f64>,
@@ -164,6 +169,13 @@ impl<T: Target> Target for Printing<T> {
     fn grasp_established(&mut self) {
         self.inner.grasp_established()
     }
+}
+
+fn parse_method(s: &str) -> Result<Method, String> {
+    Method::from_name(s).ok_or_else(|| {
+        let names: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
+        format!("unknown method `{s}` (one of {})", names.join(", "))
+    })
 }
 
 fn box_lift(plan: &Plan) -> f64 {
@@ -268,6 +280,10 @@ pub fn run(a: Args) -> Result<(), CliError> {
                 DeadZoneArg::Gate => DeadZone::Gate,
             },
             ..crate::control::alignment::Settings::default()
+        },
+        ls: crate::control::ls_update::Settings {
+            method: a.ls_method,
+            ..crate::control::ls_update::Settings::default()
         },
         ..Settings::default()
     };
