@@ -74,6 +74,9 @@ pub struct Args {
     /// Initial misalignment: each pad's normal turned downward by this, deg.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub misalign_deg: f64,
+    /// Per-pad force ceiling, N: above it the pads open and the run stops.
+    #[arg(long, default_value_t = 15.0)]
+    pub force_ceiling: f64,
     /// Shape of the alignment loop's 10 mm dead zone.
     #[arg(long, value_enum, default_value_t = DeadZoneArg::Shifted)]
     pub align_dead_zone: DeadZoneArg,
@@ -274,6 +277,7 @@ pub fn run(a: Args) -> Result<(), CliError> {
         },
         misalign_deg: a.misalign_deg,
         force_override: a.force,
+        force_ceiling: a.force_ceiling,
         alignment: crate::control::alignment::Settings {
             shape: match a.align_dead_zone {
                 DeadZoneArg::Shifted => DeadZone::Shifted,
@@ -288,6 +292,7 @@ pub fn run(a: Args) -> Result<(), CliError> {
         ..Settings::default()
     };
     settings.validate().map_err(CliError::input)?;
+    exec::check_forces(&plan, &settings).map_err(CliError::input)?;
     let b = &plan.box_;
     let scene = SceneParams::new(
         &robot,

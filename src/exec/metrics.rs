@@ -96,6 +96,8 @@ pub struct Metrics {
     pub tracking_met: usize,
     pub tracking_least_squares: usize,
     pub tracking_max_hard_residual: f64,
+    /// Nodes where a joint limit was active (the Clarabel path).
+    pub tracking_limits_active: usize,
     /// The live limit-surface requirement's largest value, N (hybrid).
     pub max_live_requirement: Option<f64>,
     /// Largest squeeze offset closed beyond the plan (negative = squeezed
@@ -153,6 +155,7 @@ pub struct MetricsBuilder {
     met: usize,
     ls: usize,
     max_res: f64,
+    limits: usize,
     max_req: Option<f64>,
     min_offset: f64,
 }
@@ -186,6 +189,7 @@ impl MetricsBuilder {
             met: 0,
             ls: 0,
             max_res: 0.0,
+            limits: 0,
             max_req: None,
             min_offset: f64::INFINITY,
         }
@@ -209,6 +213,7 @@ impl MetricsBuilder {
             Status::LeastSquares => self.ls += 1,
         }
         self.max_res = self.max_res.max(sol.hard_residual);
+        self.limits += usize::from(sol.limits_active);
     }
 
     pub fn dropped(&mut self, t: f64) {
@@ -323,6 +328,7 @@ impl MetricsBuilder {
             tracking_met: self.met,
             tracking_least_squares: self.ls,
             tracking_max_hard_residual: self.max_res,
+            tracking_limits_active: self.limits,
             max_live_requirement: self.max_req,
             min_offset: if self.min_offset.is_finite() {
                 self.min_offset

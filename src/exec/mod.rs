@@ -159,11 +159,11 @@ impl Settings {
             ));
         }
         if let Some(f) = self.force_override
-            && !(pos(f) && f > self.force.f_d1 && f < self.force_ceiling)
+            && !(pos(f) && f > self.force.f_d1)
         {
             return Err(format!(
-                "force must be in (f_d1 = {}, ceiling = {}) N, got {f}",
-                self.force.f_d1, self.force_ceiling
+                "force must be above f_d1 = {} N, got {f}",
+                self.force.f_d1
             ));
         }
         for (name, v) in [
@@ -324,6 +324,32 @@ pub fn check_plan(plan: &Plan, robot: &Robot, target_joints: &[String]) -> Resul
     Ok(())
 }
 
+/// Check that the force references the run will track stay below 80 % of
+/// the force ceiling (the margin the force loop's overshoot needs).
+pub fn check_forces(plan: &Plan, settings: &Settings) -> Result<(), ExecError> {
+    let limit = 0.8 * settings.force_ceiling;
+    let refs: Vec<(String, f64)> = match settings.force_override {
+        Some(f) => vec![("--force".into(), f)],
+        None => std::iter::once(("initial_force".to_string(), plan.initial_force))
+            .chain(plan.segments.iter().map(|s| {
+                (
+                    format!("segment {} force_reference", s.from),
+                    s.force_reference,
+                )
+            }))
+            .collect(),
+    };
+    for (what, f) in refs {
+        if f > limit {
+            return Err(ExecError::Input(format!(
+                "{what} {f:.2} N is above 80 % of the force ceiling {:.2} N (raise --force-ceiling)",
+                settings.force_ceiling
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// One pad's measurement state.
 struct PadState {
     median: PadMedian,
@@ -371,6 +397,7 @@ pub fn execute(
 ) -> Result<Outcome, ExecError> {
     settings.validate().map_err(ExecError::Input)?;
     check_plan(plan, robot, target.joint_names())?;
+    check_forces(plan, settings)?;
     let mut run = Run::new(robot, plan, calibration, settings)?;
     let result = run.run(target, &mut log, progress, interrupt);
     let halted = target.halt(true);

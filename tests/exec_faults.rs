@@ -1,0 +1,182 @@
+//! Executor safety on the simulator: every fault stops the run with a clear
+//! error, halts the target with stiffness released, and keeps the metrics.
+//! A wrapper target injects the fault (silent pads, Ctrl-C) or the settings
+//! make it (a low force ceiling).
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use padgrip::exec::sim_target::{SimTarget, Support, bench_calibration};
+use padgrip::exec::target::{Observation, Target, TargetError, Truth};
+use padgrip::exec::{self, Outcome, Settings};
+use padgrip::plan::file::Plan;
+use padgrip::robot::Robot;
+use padgrip::sim::scene::{BoxParams, SceneParams};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// Forwards to the simulator; after `silence_after` s drops all pad
+/// samples; after `interrupt_after` s raises the interrupt flag; records
+/// halts.
+struct Faulty {
+    inner: SimTarget,
+    silence_after: f64,
+    interrupt_after: f64,
+    /// After this, every cell reads 1e6 counts more (≈ 9 N per cell).
+    spike_after: f64,
+    interrupt: Arc<AtomicBool>,
+    halts: Vec<bool>,
+    commands_after_halt: usize,
+}
+
+impl Target for Faulty {
+    fn name(&self) -> &str {
+        "faulty sim"
+    }
+    fn joint_names(&self) -> &[String] {
+        self.inner.joint_names()
+    }
+    fn begin(&mut self, q: &[f64]) -> Result<Observation, TargetError> {
+        self.inner.begin(q)
+    }
+    fn command(&mut self, q: &[f64]) -> Result<(), TargetError> {
+        if !self.halts.is_empty() {
+            self.commands_after_halt += 1;
+        }
+        self.inner.command(q)
+    }
+    fn tick(&mut self, dt: f64) -> Result<Observation, TargetError> {
+        let mut o = self.inner.tick(dt)?;
+        if o.t > self.silence_after {
+            o.pads = [Vec::new(), Vec::new()];
+        }
+        if o.t > self.spike_after {
+            for pad in o.pads.iter_mut() {
+                for smp in pad.iter_mut() {
+                    smp.counts = smp.counts.map(|c| c + 1_000_000);
+                }
+            }
+        }
+        if o.t > self.interrupt_after {
+            self.interrupt.store(true, Ordering::Relaxed);
+        }
+        Ok(o)
+    }
+    fn halt(&mut self, release: bool) -> Result<(), TargetError> {
+        self.halts.push(release);
+        self.inner.halt(release)
+    }
+    fn truth(&self) -> Option<Truth> {
+        self.inner.truth()
+    }
+}
+
+fn run(
+    settings: Settings,
+    silence_after: f64,
+    interrupt_after: f64,
+    spike_after: f64,
+) -> (Outcome, Faulty) {
+    let robot = Arc::new(Robot::load(&root().join("robots/nao.yaml")).unwrap());
+    let plan = Plan::load(&root().join("plans/exp3_lift_vertical.plan.json")).unwrap();
+    let b = &plan.box_;
+    let scene = SceneParams::new(
+        &robot,
+        BoxParams {
+            mass: b.mass,
+            size: b.size,
+            com_offset: b.com_offset,
+            side_tilt_deg: b.side_tilt_deg,
+        },
+        b.mu,
+        1,
+    );
+    let cal = bench_calibration(&robot, &scene).unwrap();
+    let interrupt = Arc::new(AtomicBool::new(false));
+    let mut target = Faulty {
+        inner: SimTarget::new(
+            robot.clone(),
+            scene,
+            plan.nodes[0].box_.to_isometry(),
+            Support::Table,
+        ),
+        silence_after,
+        interrupt_after,
+        spike_after,
+        interrupt: interrupt.clone(),
+        halts: Vec::new(),
+        commands_after_halt: 0,
+    };
+    let o = exec::execute(
+        &robot,
+        &plan,
+        &cal,
+        &settings,
+        &mut target,
+        None,
+        &mut |_| {},
+        &interrupt,
+    )
+    .unwrap();
+    (o, target)
+}
+
+fn stopped(o: &Outcome, t: &Faulty, needle: &str) {
+    let e = o.error.as_deref().expect("the run must fail");
+    assert!(e.contains(needle), "{e}");
+    assert_eq!(o.metrics.error.as_deref(), Some(e));
+    assert_eq!(t.halts, vec![true], "halted once, stiffness released");
+    assert_eq!(t.commands_after_halt, 0, "nothing sent after the halt");
+}
+
+#[test]
+fn silent_pads_trip_the_watchdog_after_three_periods() {
+    let (o, t) = run(Settings::default(), 1.0, f64::INFINITY, f64::INFINITY);
+    stopped(&o, &t, "watchdog");
+    // Silent from t = 1 s: the trip comes 3 periods (35 ms) later, within
+    // one more period for the phase of the 80 Hz samples.
+    let end = o.samples.last().unwrap().t;
+    assert!(
+        end > 1.0 && end < 1.0 + 4.0 / 85.0 + 1e-9,
+        "stopped at {end}"
+    );
+}
+
+#[test]
+fn the_force_ceiling_opens_and_stops() {
+    // A load spike on both pads (≈ 27 N each) from t = 4 s, while tracking.
+    let (o, t) = run(Settings::default(), f64::INFINITY, f64::INFINITY, 4.0);
+    stopped(&o, &t, "ceiling");
+    let last = o.samples.last().unwrap();
+    assert!(last.force.iter().any(|f| *f > 15.0), "{:?}", last.force);
+    assert!(
+        last.t > 4.0 && last.t < 4.0 + 3.0 / 85.0 + 1e-9,
+        "{}",
+        last.t
+    );
+    // The last command opens the pads: the offset moved back by the
+    // approach gap, so the commands before and after differ.
+    let n = o.commands.len();
+    assert_ne!(o.commands[n - 1], o.commands[n - 2]);
+}
+
+#[test]
+fn ctrl_c_stops_and_releases() {
+    let (o, t) = run(Settings::default(), f64::INFINITY, 2.0, f64::INFINITY);
+    stopped(&o, &t, "interrupted");
+}
+
+#[test]
+fn a_run_without_faults_halts_once_at_the_end() {
+    let (o, t) = run(
+        Settings::default(),
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::INFINITY,
+    );
+    assert!(o.error.is_none(), "{:?}", o.error);
+    assert_eq!(t.halts, vec![true]);
+}
