@@ -1,0 +1,795 @@
+//! The executor on the NAO target, end to end, without a robot: an
+//! in-process fake bridge (a TCP server on 127.0.0.1 in a thread that
+//! records every request line and plays back joint states) stands in for
+//! `scripts/nao_bridge.py`.
+//!
+//! - The must-show of the robot issue: given the same pad readings, exp1's
+//!   plan executed through `NaoTarget` and the bridge protocol sends exactly
+//!   (bit for bit) the command sequence the simulator target gets.
+//! - Faults through the `padgrip execute --target nao` CLI: pad data silent
+//!   (watchdog), force ceiling, connection lost, garbage and out-of-order
+//!   replies, a robot with other joint names. Each ends with a non-zero exit
+//!   code, a message naming the cause, motion stopped (`stop`, stiffness
+//!   off) where the connection allows it, and a closed, readable MCAP log.
+//! - `--dry-run` prints one protocol `command` line per control period and
+//!   never connects.
+
+use std::io::{BufRead, BufReader, ErrorKind, Write};
+use std::net::{TcpListener, TcpStream};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use assert_cmd::Command;
+use padgrip::exec::sim_target::{SimTarget, Support, bench_calibration};
+use padgrip::exec::target::{Observation, PadSample, Target, TargetError, Truth};
+use padgrip::exec::{self, Outcome, Settings};
+use padgrip::nao::protocol::{self, Reply, Request};
+use padgrip::nao::{NaoConfig, NaoTarget, ReplayPads};
+use padgrip::pad::Side;
+use padgrip::plan::file::Plan;
+use padgrip::robot::Robot;
+use padgrip::sensing::reading::Calibration;
+use padgrip::sensing::wire::{Frame, encode};
+use padgrip::sim::scene::{BoxParams, SceneParams};
+use serde_json::Value;
+
+const PLAN: &str = "plans/exp1_horizontal.plan.json";
+/// The CLI's simulator seed (its default) and so its bench calibration.
+const SEED: u64 = 1;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+struct Setup {
+    robot: Arc<Robot>,
+    plan: Plan,
+    scene: SceneParams,
+    cal: Calibration,
+}
+
+/// exp1 on the default robot, with the scene and bench calibration the CLI
+/// builds for `--seed 1`.
+fn setup() -> Setup {
+    let robot = Arc::new(Robot::load(&root().join("robots/nao.yaml")).unwrap());
+    let plan = Plan::load(&root().join(PLAN)).unwrap();
+    let b = &plan.box_;
+    let scene = SceneParams::new(
+        &robot,
+        BoxParams {
+            mass: b.mass,
+            size: b.size,
+            com_offset: b.com_offset,
+            side_tilt_deg: b.side_tilt_deg,
+        },
+        b.mu,
+        SEED,
+    );
+    let cal = bench_calibration(&robot, &scene).unwrap();
+    Setup {
+        robot,
+        plan,
+        scene,
+        cal,
+    }
+}
+
+/// A simulator run of exp1 (the box released once grasped, as the CLI's
+/// `--support auto` does for a plan that does not lift), recording what
+/// the target reported.
+fn sim_run(s: &Setup) -> (Outcome, Recording<SimTarget>) {
+    let mut rec = Recording {
+        inner: SimTarget::new(
+            s.robot.clone(),
+            s.scene.clone(),
+            s.plan.nodes[0].box_.to_isometry(),
+            Support::Release,
+        ),
+        begin: None,
+        ticks: Vec::new(),
+    };
+    let o = exec::execute(
+        &s.robot,
+        &s.plan,
+        &s.cal,
+        &Settings::default(),
+        &mut rec,
+        None,
+        &mut |_| {},
+        &AtomicBool::new(false),
+    )
+    .unwrap();
+    (o, rec)
+}
+
+/// Forwards to a target and records every observation it reports.
+struct Recording<T: Target> {
+    inner: T,
+    begin: Option<Observation>,
+    ticks: Vec<Observation>,
+}
+
+impl<T: Target> Target for Recording<T> {
+    fn name(&self) -> &str {
+        self.inner.name()
+    }
+    fn joint_names(&self) -> &[String] {
+        self.inner.joint_names()
+    }
+    fn begin(&mut self, q_start: &[f64]) -> Result<Observation, TargetError> {
+        let o = self.inner.begin(q_start)?;
+        self.begin = Some(o.clone());
+        Ok(o)
+    }
+    fn command(&mut self, q: &[f64]) -> Result<(), TargetError> {
+        self.inner.command(q)
+    }
+    fn tick(&mut self, dt: f64) -> Result<Observation, TargetError> {
+        let o = self.inner.tick(dt)?;
+        self.ticks.push(o.clone());
+        Ok(o)
+    }
+    fn halt(&mut self, release: bool) -> Result<(), TargetError> {
+        self.inner.halt(release)
+    }
+    fn truth(&self) -> Option<Truth> {
+        self.inner.truth()
+    }
+    fn grasp_established(&mut self) {
+        self.inner.grasp_established()
+    }
+}
+
+/// An observation's pad samples as one `ReplayPads::per_poll` batch
+/// (left's then right's; order within a side is kept, which is all
+/// `NaoTarget` preserves).
+fn batch(o: &Observation) -> Vec<(Side, PadSample)> {
+    Side::BOTH
+        .into_iter()
+        .flat_map(|side| o.pads[side.index()].iter().map(move |s| (side, *s)))
+        .collect()
+}
+
+// ---------------------------------------------------------------- fake bridge
+
+/// How the fake misbehaves.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Fault {
+    None,
+    /// Close the connection right after receiving the n-th command.
+    CloseAfterCommand(usize),
+    /// Answer the k-th state request (1-based; begin's is the 1st) with a
+    /// non-JSON line.
+    GarbageAtState(usize),
+    /// Answer the k-th state request with the previous request's seq.
+    WrongSeqAtState(usize),
+    /// Stop answering state requests from the k-th on (still answers stop
+    /// and stiffness).
+    SilentFromState(usize),
+}
+
+struct Fake {
+    joints: Vec<String>,
+    limits: Option<Vec<[f64; 2]>>,
+    fault: Fault,
+    /// Played back in order by the state replies; after the end, the last
+    /// commanded q (or `rest` before any command).
+    states: Vec<Vec<f64>>,
+    rest: Vec<f64>,
+}
+
+struct Bridge {
+    addr: String,
+    lines: Arc<Mutex<Vec<String>>>,
+    handle: Option<JoinHandle<()>>,
+}
+
+impl Bridge {
+    /// All lines received, once the client has disconnected.
+    fn finish(mut self) -> Vec<String> {
+        self.handle.take().unwrap().join().unwrap();
+        self.lines.lock().unwrap().clone()
+    }
+}
+
+fn send(w: &mut TcpStream, r: &Reply) {
+    let _ = w.write_all(protocol::encode_reply(r).unwrap().as_bytes());
+}
+
+fn spawn(fake: Fake) -> Bridge {
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let addr = listener.local_addr().unwrap().to_string();
+    let lines = Arc::new(Mutex::new(Vec::new()));
+    let rec = lines.clone();
+    let handle = std::thread::spawn(move || {
+        // A client that never connects (a CLI that failed first) must not
+        // hang the test: give up after 30 s.
+        listener.set_nonblocking(true).unwrap();
+        let deadline = Instant::now() + Duration::from_secs(30);
+        let stream = loop {
+            match listener.accept() {
+                Ok((s, _)) => break s,
+                Err(e) if e.kind() == ErrorKind::WouldBlock && Instant::now() < deadline => {
+                    std::thread::sleep(Duration::from_millis(2))
+                }
+                Err(_) => return,
+            }
+        };
+        stream.set_nonblocking(false).unwrap();
+        stream.set_nodelay(true).unwrap();
+        let mut w = stream.try_clone().unwrap();
+        let mut r = BufReader::new(stream);
+        let t0 = Instant::now();
+        let (mut states, mut commands) = (0usize, 0usize);
+        let mut last_q = fake.rest.clone();
+        loop {
+            let mut line = String::new();
+            match r.read_line(&mut line) {
+                Ok(0) | Err(_) => return,
+                Ok(_) => {}
+            }
+            rec.lock().unwrap().push(line.clone());
+            let req = protocol::decode_request(line.as_bytes()).expect("client sent a valid line");
+            match req {
+                Request::Hello { seq, .. } => send(
+                    &mut w,
+                    &Reply::Hello {
+                        seq,
+                        bridge: "fake".into(),
+                        naoqi: "fake".into(),
+                        joints: fake.joints.clone(),
+                        limits: fake.limits.clone(),
+                        heartbeat_timeout: 0.5,
+                    },
+                ),
+                Request::Stiffness { seq, on, joints } => {
+                    send(&mut w, &Reply::Stiffness { seq, on, joints })
+                }
+                Request::Command { q, .. } => {
+                    commands += 1;
+                    last_q = q;
+                    if fake.fault == Fault::CloseAfterCommand(commands) {
+                        // Dropping both halves closes the socket.
+                        return;
+                    }
+                }
+                Request::State { seq } => {
+                    states += 1;
+                    let q = fake
+                        .states
+                        .get(states - 1)
+                        .cloned()
+                        .unwrap_or(last_q.clone());
+                    let t = t0.elapsed().as_secs_f64();
+                    match fake.fault {
+                        Fault::GarbageAtState(k) if states == k => {
+                            let _ = w.write_all(b"\x00\x17garbage }{\n");
+                        }
+                        Fault::WrongSeqAtState(k) if states == k => {
+                            send(&mut w, &Reply::State { seq: seq - 1, t, q })
+                        }
+                        Fault::SilentFromState(k) if states >= k => {}
+                        _ => send(&mut w, &Reply::State { seq, t, q }),
+                    }
+                }
+                Request::Heartbeat { seq } => send(&mut w, &Reply::Heartbeat { seq }),
+                Request::Stop { seq } => send(&mut w, &Reply::Stop { seq }),
+            }
+        }
+    });
+    Bridge {
+        addr,
+        lines,
+        handle: Some(handle),
+    }
+}
+
+fn decode(lines: &[String]) -> Vec<Request> {
+    lines
+        .iter()
+        .map(|l| protocol::decode_request(l.as_bytes()).unwrap())
+        .collect()
+}
+
+fn kinds(reqs: &[Request]) -> Vec<&'static str> {
+    reqs.iter().map(Request::kind).collect()
+}
+
+fn commanded(reqs: &[Request]) -> Vec<Vec<f64>> {
+    reqs.iter()
+        .filter_map(|r| match r {
+            Request::Command { q, .. } => Some(q.clone()),
+            _ => None,
+        })
+        .collect()
+}
+
+fn bits(qs: &[Vec<f64>]) -> Vec<Vec<u64>> {
+    qs.iter()
+        .map(|q| q.iter().map(|x| x.to_bits()).collect())
+        .collect()
+}
+
+fn limits(robot: &Robot) -> Vec<[f64; 2]> {
+    robot
+        .lower
+        .iter()
+        .zip(&robot.upper)
+        .map(|(&lo, &hi)| [lo, hi])
+        .collect()
+}
+
+// ------------------------------------------------------------- 1. end to end
+
+/// The must-show: the same pad samples in the same control periods give
+/// the same commands on the wire as in the simulator, bit for bit (the
+/// protocol writes floats in shortest round-trip form; serde_json parses
+/// them back exactly), with the same length.
+#[test]
+fn exp1_through_the_bridge_sends_the_simulator_commands_bit_for_bit() {
+    let s = setup();
+    let (sim, rec) = sim_run(&s);
+    assert!(
+        sim.error.is_none(),
+        "the sim run must complete: {:?}",
+        sim.error
+    );
+    for phase in ["squeeze", "track", "hold"] {
+        assert!(
+            sim.samples.iter().any(|x| x.phase == phase),
+            "the sim run has a {phase} phase"
+        );
+    }
+    let begin = rec.begin.clone().unwrap();
+    assert_eq!(rec.ticks.len(), sim.commands.len(), "one tick per command");
+
+    let mut batches = vec![batch(&begin)];
+    batches.extend(rec.ticks.iter().map(batch));
+    let n_samples: usize = batches.iter().map(Vec::len).sum();
+    assert!(
+        n_samples > rec.ticks.len(),
+        "pads sampled: {n_samples} samples"
+    );
+    let mut states = vec![begin.q.clone()];
+    states.extend(rec.ticks.iter().map(|o| o.q.clone()));
+    let bridge = spawn(Fake {
+        joints: s.plan.joints.clone(),
+        limits: Some(limits(&s.robot)),
+        fault: Fault::None,
+        states: states.clone(),
+        rest: begin.q.clone(),
+    });
+    let mut config = NaoConfig::new(&bridge.addr);
+    // The run's timing is real (85 Hz), but a late reply on a loaded test
+    // machine must not end it: the commands do not depend on time.
+    config.read_timeout = Duration::from_secs(2);
+    config.write_timeout = Duration::from_secs(2);
+    let mut nao = NaoTarget::connect(
+        config,
+        &s.plan.joints,
+        Box::new(ReplayPads::per_poll(batches)),
+    )
+    .unwrap();
+    let nao_out = exec::execute(
+        &s.robot,
+        &s.plan,
+        &s.cal,
+        &Settings::default(),
+        &mut nao,
+        None,
+        &mut |_| {},
+        &AtomicBool::new(false),
+    )
+    .unwrap();
+    drop(nao);
+    let reqs = decode(&bridge.finish());
+    assert!(nao_out.error.is_none(), "{:?}", nao_out.error);
+
+    // The session: hello, stiffness on, begin's state, (command, state) per
+    // period, stop, stiffness off; seq 1, 2, 3, ...
+    let k = kinds(&reqs);
+    let n = sim.commands.len();
+    let mut want = vec!["hello", "stiffness", "state"];
+    for _ in 0..n {
+        want.extend(["command", "state"]);
+    }
+    want.extend(["stop", "stiffness"]);
+    assert_eq!(k, want);
+    let seqs: Vec<u64> = reqs.iter().map(Request::seq).collect();
+    assert_eq!(seqs, (1..=reqs.len() as u64).collect::<Vec<_>>());
+    assert!(
+        matches!(&reqs[1], Request::Stiffness { on: true, joints, .. } if *joints == s.plan.joints)
+    );
+    assert!(matches!(
+        reqs.last().unwrap(),
+        Request::Stiffness { on: false, .. }
+    ));
+
+    let wire = commanded(&reqs);
+    assert_eq!(wire.len(), n);
+    assert_eq!(
+        bits(&wire),
+        bits(&sim.commands),
+        "wire commands = sim commands"
+    );
+    assert_eq!(bits(&nao_out.commands), bits(&sim.commands));
+    // And the executor measured the same forces in every period.
+    assert_eq!(nao_out.samples.len(), sim.samples.len());
+    for (a, b) in nao_out.samples.iter().zip(&sim.samples) {
+        assert_eq!(a.phase, b.phase);
+        assert_eq!(a.force.map(f64::to_bits), b.force.map(f64::to_bits));
+    }
+}
+
+// ------------------------------------------------------------ 2. CLI faults
+
+fn padgrip() -> Command {
+    Command::cargo_bin("padgrip").unwrap()
+}
+
+/// Counts that `cal` reads as `force` N on `side`, spread evenly over the
+/// three cells (f = c·S + d per cell, rounded to whole counts).
+fn counts_for(cal: &Calibration, side: Side, force: f64) -> [i32; 3] {
+    let cells = &cal.pad(side).cells;
+    std::array::from_fn(|i| ((force / 3.0 - cells[i].d) / cells[i].c).round() as i32)
+}
+
+/// A wire recording of `frames` frames, every count fresh.
+fn wire(frames: usize, left: [i32; 3], right: [i32; 3]) -> Vec<u8> {
+    (0..frames)
+        .flat_map(|i| {
+            encode(&Frame {
+                seq: i as u16,
+                fresh: 0x3F,
+                counts: [left, right],
+            })
+        })
+        .collect()
+}
+
+struct Run {
+    code: Option<i32>,
+    stderr: String,
+    reqs: Vec<Request>,
+    dir: tempfile::TempDir,
+    log: PathBuf,
+}
+
+/// `padgrip execute exp1 --target nao` against `fake` with the pads of
+/// `pads` (a wire recording replayed at 85 Hz) and the bench calibration.
+fn cli_run(s: &Setup, fake: Fake, pads: &[u8]) -> Run {
+    let dir = tempfile::tempdir().unwrap();
+    let cal_path = dir.path().join("cal.json");
+    std::fs::write(&cal_path, serde_json::to_string(&s.cal).unwrap()).unwrap();
+    let pads_path = dir.path().join("pads.bin");
+    std::fs::write(&pads_path, pads).unwrap();
+    let log = dir.path().join("run.mcap");
+    let bridge = spawn(fake);
+    let out = padgrip()
+        .current_dir(root())
+        .args(["execute", PLAN, "--target", "nao", "--robot", &bridge.addr])
+        .arg("--calibration")
+        .arg(&cal_path)
+        .arg("--pads-replay")
+        .arg(&pads_path)
+        .arg("--log")
+        .arg(&log)
+        .timeout(Duration::from_secs(60))
+        .output()
+        .unwrap();
+    let reqs = decode(&bridge.finish());
+    Run {
+        code: out.status.code(),
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+        reqs,
+        dir,
+        log,
+    }
+}
+
+fn fake_for(s: &Setup, fault: Fault) -> Fake {
+    Fake {
+        joints: s.plan.joints.clone(),
+        limits: Some(limits(&s.robot)),
+        fault,
+        states: Vec::new(),
+        // The robot stands at the plan's first posture.
+        rest: s.plan.nodes[0].q.clone(),
+    }
+}
+
+/// The log is closed (summary readable, every message decodes), no
+/// partial file is left, and its last `/events` are an `error` whose text
+/// contains `cause`, then the metrics. Returns the `/pads/left` messages.
+fn check_log(r: &Run, cause: &str) -> Vec<Value> {
+    let bytes = std::fs::read(&r.log).unwrap_or_else(|e| panic!("{}: {e}", r.log.display()));
+    let summary = mcap::Summary::read(&bytes)
+        .expect("summary readable")
+        .expect("log has a summary: closed");
+    assert!(summary.channels.values().any(|c| c.topic == "/events"));
+    let mut events = Vec::new();
+    let mut pads_left = Vec::new();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.expect("every message decodes");
+        let v: Value = serde_json::from_slice(&m.data).unwrap();
+        match m.channel.topic.as_str() {
+            "/events" => events.push(v),
+            "/pads/left" => pads_left.push(v),
+            _ => {}
+        }
+    }
+    let ev: Vec<&str> = events.iter().map(|e| e["kind"].as_str().unwrap()).collect();
+    assert_eq!(ev.first(), Some(&"begin"), "{ev:?}");
+    assert_eq!(&ev[ev.len() - 2..], ["error", "metrics"], "{ev:?}");
+    let text = events[ev.len() - 2]["text"].as_str().unwrap();
+    assert!(text.contains(cause), "error event {text:?} names {cause:?}");
+    let names: Vec<String> = std::fs::read_dir(r.dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(
+        !names.iter().any(|n| n.ends_with(".partial")),
+        "no partial log left: {names:?}"
+    );
+    pads_left
+}
+
+/// Motion stopped cleanly: the session began with hello and stiffness on,
+/// ends with `stop` and stiffness off, and no command follows the stop.
+fn check_stopped(r: &Run) {
+    let k = kinds(&r.reqs);
+    assert_eq!(&k[..3], ["hello", "stiffness", "state"], "{k:?}");
+    assert_eq!(&k[k.len() - 2..], ["stop", "stiffness"], "{k:?}");
+    assert!(matches!(
+        r.reqs.last().unwrap(),
+        Request::Stiffness { on: false, .. }
+    ));
+}
+
+/// Pads go silent after 40 frames (0.47 s): the executor's watchdog stops
+/// the run 3 control periods later.
+#[test]
+fn cli_pad_data_silent_trips_the_watchdog() {
+    let s = setup();
+    const FRAMES: usize = 40;
+    let zero = |side| counts_for(&s.cal, side, 0.0);
+    let r = cli_run(
+        &s,
+        fake_for(&s, Fault::None),
+        &wire(FRAMES, zero(Side::Left), zero(Side::Right)),
+    );
+    assert_eq!(r.code, Some(1), "{}", r.stderr);
+    assert!(
+        r.stderr
+            .contains("watchdog: no left pad data for 3 control periods"),
+        "{}",
+        r.stderr
+    );
+    check_stopped(&r);
+    let pads = check_log(&r, "watchdog");
+    // Every period logged the samples it got: the replay's frames (less
+    // those begin's observation took: 1 normally, up to 3 on a loaded
+    // machine), then 2 silent periods; the 3rd silent period trips the
+    // watchdog before it is logged (its command went out).
+    let per: Vec<u64> = pads
+        .iter()
+        .map(|p| p["samples"].as_u64().unwrap())
+        .collect();
+    let total: u64 = per.iter().sum();
+    assert!(
+        (FRAMES as u64 - 3..=FRAMES as u64 - 1).contains(&total),
+        "{total} samples logged in {per:?}"
+    );
+    assert_eq!(&per[per.len() - 2..], [0, 0], "{per:?}");
+    assert!(per[per.len() - 3] > 0, "{per:?}");
+    assert_eq!(
+        commanded(&r.reqs).len(),
+        per.len() + 1,
+        "one command per period"
+    );
+}
+
+/// The left pad reads 20 N from the first frame: above the 15 N ceiling
+/// the executor opens the pads and stops after the first period.
+#[test]
+fn cli_force_above_the_ceiling_opens_and_stops() {
+    let s = setup();
+    let hot = counts_for(&s.cal, Side::Left, 20.0);
+    let f = s.cal.pad(Side::Left).reading_i32(&hot).force;
+    assert!((f - 20.0).abs() < 0.01 && f > 15.0, "{f}");
+    let r = cli_run(
+        &s,
+        fake_for(&s, Fault::None),
+        &wire(200, hot, counts_for(&s.cal, Side::Right, 0.0)),
+    );
+    assert_eq!(r.code, Some(1), "{}", r.stderr);
+    let msg = format!("left pad force {f:.2} N above the ceiling 15.00 N: opened and stopped");
+    assert!(r.stderr.contains(&msg), "{msg} in {}", r.stderr);
+    check_stopped(&r);
+    let pads = check_log(&r, "ceiling");
+    // One period ran, then the opening command went out before the stop.
+    assert_eq!(pads.len(), 1);
+    assert_eq!(commanded(&r.reqs).len(), 2, "{:?}", kinds(&r.reqs));
+}
+
+fn zero_pads(s: &Setup) -> Vec<u8> {
+    wire(
+        170,
+        counts_for(&s.cal, Side::Left, 0.0),
+        counts_for(&s.cal, Side::Right, 0.0),
+    )
+}
+
+/// The bridge closes the socket after 10 commands: the run ends with a
+/// connection error. The stop cannot reach a closed bridge (the real one
+/// holds and releases the arms itself on a disconnect,
+/// docs/robot-protocol.md); padgrip sends nothing more.
+#[test]
+fn cli_connection_lost_mid_plan() {
+    let s = setup();
+    let r = cli_run(
+        &s,
+        fake_for(&s, Fault::CloseAfterCommand(10)),
+        &zero_pads(&s),
+    );
+    assert_eq!(r.code, Some(1), "{}", r.stderr);
+    assert!(r.stderr.contains("nao target: connection:"), "{}", r.stderr);
+    // EOF, or a reset (the fake closed with the state request unread), on
+    // the read or on the write of that request.
+    assert!(
+        [
+            "bridge closed the connection",
+            "reading from the bridge",
+            "to the bridge:"
+        ]
+        .iter()
+        .any(|m| r.stderr.contains(m)),
+        "{}",
+        r.stderr
+    );
+    let k = kinds(&r.reqs);
+    assert_eq!(commanded(&r.reqs).len(), 10, "{k:?}");
+    assert_eq!(k.last(), Some(&"command"), "nothing after the close: {k:?}");
+    check_log(&r, "connection");
+}
+
+/// The 6th state reply is not JSON: protocol error, then stop and
+/// stiffness off still go out on the (framed, alive) connection.
+#[test]
+fn cli_garbage_reply_from_the_bridge() {
+    let s = setup();
+    let r = cli_run(&s, fake_for(&s, Fault::GarbageAtState(6)), &zero_pads(&s));
+    assert_eq!(r.code, Some(1), "{}", r.stderr);
+    assert!(
+        r.stderr.contains("nao target: protocol: bridge reply"),
+        "{}",
+        r.stderr
+    );
+    assert!(r.stderr.contains("garbage"), "{}", r.stderr);
+    check_stopped(&r);
+    check_log(&r, "bad JSON");
+    // begin's state + 5 ticks; the 5th tick's reply was the garbage.
+    assert_eq!(commanded(&r.reqs).len(), 5);
+}
+
+/// The 6th state reply echoes the previous seq: out of order, refused.
+#[test]
+fn cli_out_of_order_reply_from_the_bridge() {
+    let s = setup();
+    let r = cli_run(&s, fake_for(&s, Fault::WrongSeqAtState(6)), &zero_pads(&s));
+    assert_eq!(r.code, Some(1), "{}", r.stderr);
+    assert!(
+        r.stderr.contains("out of order or duplicated"),
+        "{}",
+        r.stderr
+    );
+    check_stopped(&r);
+    check_log(&r, "out of order");
+    assert_eq!(commanded(&r.reqs).len(), 5);
+}
+
+/// The bridge stops answering state requests from the 6th on: after 3
+/// control periods (35.3 ms) of silence the run ends with a timeout; stop
+/// and stiffness off still go out (this bridge answers them).
+#[test]
+fn cli_bridge_silent_times_out() {
+    let s = setup();
+    let r = cli_run(&s, fake_for(&s, Fault::SilentFromState(6)), &zero_pads(&s));
+    assert_eq!(r.code, Some(1), "{}", r.stderr);
+    assert!(
+        r.stderr.contains(
+            "nao target: timeout: bridge silent while waiting 35.3 ms for the state reply"
+        ),
+        "{}",
+        r.stderr
+    );
+    check_stopped(&r);
+    check_log(&r, "bridge silent");
+    assert_eq!(commanded(&r.reqs).len(), 5);
+}
+
+/// A robot with LHand where the plan has LWristYaw: refused at hello, exit
+/// 2, nothing but hello sent. The CLI opens the log only after connecting,
+/// so a refused run leaves no log file (and no partial one).
+#[test]
+fn cli_robot_with_other_joint_names_is_refused_before_motion() {
+    let s = setup();
+    let mut fake = fake_for(&s, Fault::None);
+    let i = fake.joints.iter().position(|j| j == "LWristYaw").unwrap();
+    fake.joints[i] = "LHand".into();
+    let r = cli_run(&s, fake, &zero_pads(&s));
+    assert_eq!(r.code, Some(2), "{}", r.stderr);
+    assert!(r.stderr.contains("refusing to move"), "{}", r.stderr);
+    assert!(
+        r.stderr.contains("LHand") && r.stderr.contains("LWristYaw"),
+        "{}",
+        r.stderr
+    );
+    assert_eq!(kinds(&r.reqs), ["hello"]);
+    let mut left: Vec<String> = std::fs::read_dir(r.dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    left.sort();
+    assert_eq!(
+        left,
+        ["cal.json", "pads.bin"],
+        "no log, not even a partial one"
+    );
+    assert!(!Path::new(&r.log).exists());
+}
+
+// ---------------------------------------------------------------- 3. dry run
+
+/// `--dry-run` prints one protocol command line per control period (seq
+/// 1, 2, 3, ...), the same commands the simulator run gets, exits 0 and
+/// never connects to the `--robot` given.
+#[test]
+fn dry_run_prints_one_command_line_per_period_and_never_connects() {
+    let s = setup();
+    let (sim, _) = sim_run(&s);
+    assert!(sim.error.is_none());
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let addr = listener.local_addr().unwrap().to_string();
+    let out = padgrip()
+        .current_dir(root())
+        .args(["execute", "-q", PLAN, "--target", "nao", "--dry-run"])
+        .args(["--robot", &addr])
+        .timeout(Duration::from_secs(60))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    let mut qs = Vec::new();
+    for (k, line) in stdout.lines().enumerate() {
+        match protocol::decode_request(line.as_bytes()) {
+            Ok(Request::Command {
+                seq,
+                q,
+                speed_fraction,
+            }) => {
+                assert_eq!(seq, k as u64 + 1, "{line}");
+                assert_eq!(speed_fraction, NaoConfig::new("x").speed_fraction);
+                assert_eq!(
+                    protocol::render_command(seq, &q, speed_fraction).unwrap(),
+                    format!("{line}\n"),
+                    "canonical encoding"
+                );
+                qs.push(q);
+            }
+            other => panic!("line {}: {other:?}: {line}", k + 1),
+        }
+    }
+    // One line per control period = per logged sample of the run.
+    assert_eq!(qs.len(), sim.samples.len());
+    assert_eq!(bits(&qs), bits(&sim.commands));
+    listener.set_nonblocking(true).unwrap();
+    match listener.accept() {
+        Err(e) if e.kind() == ErrorKind::WouldBlock => {}
+        other => panic!("dry run connected to the bridge: {other:?}"),
+    }
+}
