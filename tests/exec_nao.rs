@@ -16,7 +16,7 @@
 
 use std::io::{BufRead, BufReader, ErrorKind, Write};
 use std::net::{TcpListener, TcpStream};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
@@ -572,8 +572,8 @@ fn cli_pad_data_silent_trips_the_watchdog() {
     let pads = check_log(&r, "watchdog");
     // Every period logged the samples it got: the replay's frames (less
     // those begin's observation took: 1 normally, up to 3 on a loaded
-    // machine), then 2 silent periods; the 3rd silent period trips the
-    // watchdog before it is logged (its command went out).
+    // machine), then 3 silent periods; the 3rd trips the watchdog and is
+    // logged too.
     let per: Vec<u64> = pads
         .iter()
         .map(|p| p["samples"].as_u64().unwrap())
@@ -583,12 +583,12 @@ fn cli_pad_data_silent_trips_the_watchdog() {
         (FRAMES as u64 - 3..=FRAMES as u64 - 1).contains(&total),
         "{total} samples logged in {per:?}"
     );
-    assert_eq!(&per[per.len() - 2..], [0, 0], "{per:?}");
-    assert!(per[per.len() - 3] > 0, "{per:?}");
+    assert_eq!(&per[per.len() - 3..], [0, 0, 0], "{per:?}");
+    assert!(per[per.len() - 4] > 0, "{per:?}");
     assert_eq!(
         commanded(&r.reqs).len(),
-        per.len() + 1,
-        "one command per period"
+        per.len(),
+        "one command per logged period"
     );
 }
 
@@ -729,17 +729,33 @@ fn cli_robot_with_other_joint_names_is_refused_before_motion() {
         r.stderr
     );
     assert_eq!(kinds(&r.reqs), ["hello"]);
-    let mut left: Vec<String> = std::fs::read_dir(r.dir.path())
+    // The log is opened before connecting, so the refusal is in it: a
+    // closed, readable file whose only event is the error.
+    let bytes = std::fs::read(&r.log).expect("the log exists");
+    mcap::Summary::read(&bytes)
+        .expect("summary readable")
+        .expect("closed");
+    let events: Vec<Value> = mcap::MessageStream::new(&bytes)
         .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .map(|m| m.unwrap())
+        .filter(|m| m.channel.topic == "/events")
+        .map(|m| serde_json::from_slice(&m.data).unwrap())
         .collect();
-    left.sort();
-    assert_eq!(
-        left,
-        ["cal.json", "pads.bin"],
-        "no log, not even a partial one"
+    assert_eq!(events.len(), 1, "{events:?}");
+    assert_eq!(events[0]["kind"], "error");
+    assert!(
+        events[0]["text"]
+            .as_str()
+            .unwrap()
+            .contains("refusing to move")
     );
-    assert!(!Path::new(&r.log).exists());
+    let partial = std::fs::read_dir(r.dir.path()).unwrap().any(|e| {
+        e.unwrap()
+            .file_name()
+            .to_string_lossy()
+            .ends_with(".partial")
+    });
+    assert!(!partial, "no partial log left");
 }
 
 // ---------------------------------------------------------------- 3. dry run

@@ -251,6 +251,11 @@ fn write_file(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
 }
 
 pub fn run(a: Args) -> Result<(), CliError> {
+    if a.dry_run && a.target != TargetKind::Nao {
+        return Err(CliError::input(
+            "--dry-run is for --target nao (the simulator sends nothing)",
+        ));
+    }
     let plan = Plan::load(&a.plan).map_err(CliError::input)?;
     let robot = Arc::new(Robot::load(&a.robot_config).map_err(CliError::input)?);
     exec::check_plan(
@@ -314,6 +319,10 @@ pub fn run(a: Args) -> Result<(), CliError> {
         SupportArg::Auto if box_lift(&plan) >= 0.01 => Support::Table,
         SupportArg::Auto => Support::Release,
     };
+    let mut log = match &a.log {
+        Some(p) => Some(RunLog::create(p).map_err(CliError::input)?),
+        None => None,
+    };
     let sim_calibration = |scene: &SceneParams| -> Result<Calibration, CliError> {
         match &a.calibration {
             Some(p) if a.target == TargetKind::Sim => Calibration::load(p).map_err(CliError::input),
@@ -359,19 +368,21 @@ pub fn run(a: Args) -> Result<(), CliError> {
                     ));
                 }
             };
-            let t =
-                NaoTarget::connect(NaoConfig::new(addr), &plan.joints, pads).map_err(
-                    |e| match e {
+            match NaoTarget::connect(NaoConfig::new(addr), &plan.joints, pads) {
+                Ok(t) => (Box::new(t), calibration),
+                Err(e) => {
+                    let err = match e {
                         TargetError::Refused(m) => CliError::input(m),
                         other => CliError::job(format!("nao target: {other}")),
-                    },
-                )?;
-            (Box::new(t), calibration)
+                    };
+                    if let Some(mut l) = log.take() {
+                        l.event(0.0, "error", &err.message);
+                        let _ = l.finish(None);
+                    }
+                    return Err(err);
+                }
+            }
         }
-    };
-    let mut log = match &a.log {
-        Some(p) => Some(RunLog::create(p).map_err(CliError::input)?),
-        None => None,
     };
     let interrupt = Arc::new(AtomicBool::new(false));
     {

@@ -542,13 +542,15 @@ impl<'a> Run<'a> {
         }
     }
 
-    fn read_pads(&mut self, obs: &Observation) -> Result<(), ExecError> {
+    /// Take the observation's pad samples; `count_silence` = false for the
+    /// begin observation (the watchdog counts control periods).
+    fn read_pads(&mut self, obs: &Observation, count_silence: bool) -> Result<(), ExecError> {
         for side in Side::BOTH {
             let i = side.index();
             let cal = self.calibration.pad(side);
             let st = &mut self.pads[i];
             if obs.pads[i].is_empty() {
-                st.silent += 1;
+                st.silent += u32::from(count_silence);
             } else {
                 st.silent = 0;
                 st.seen = true;
@@ -601,6 +603,7 @@ impl<'a> Run<'a> {
             .begin(&q_start)
             .map_err(|e| Self::target_err(target, e))?;
         self.t = obs.t;
+        self.read_pads(&obs, false)?;
         if let Some(l) = log.as_deref_mut() {
             l.event(
                 obs.t,
@@ -846,7 +849,8 @@ impl<'a> Run<'a> {
             .tick(self.dt)
             .map_err(|e| Self::target_err(target, e))?;
         self.t = obs.t;
-        self.read_pads(&obs)?;
+        // Log the period even when its pad data trips the watchdog.
+        let pads = self.read_pads(&obs, true);
         let truth = target.truth();
         let readings = [self.pads[0].reading, self.pads[1].reading];
         let sample = self.metrics.sample(
@@ -866,6 +870,7 @@ impl<'a> Run<'a> {
         prog.f_mean = 0.5 * (readings[0].force + readings[1].force);
         prog.f_d = self.force.desired();
         progress(prog);
+        pads?;
         // Safety: force ceiling.
         for side in Side::BOTH {
             let f = readings[side.index()].force;
