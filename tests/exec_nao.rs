@@ -809,3 +809,60 @@ fn dry_run_prints_one_command_line_per_period_and_never_connects() {
         other => panic!("dry run connected to the bridge: {other:?}"),
     }
 }
+
+/// Ctrl-C (SIGINT) mid-run: the executor stops at the next period, the
+/// bridge gets `stop` and stiffness off, exit 1, the log is closed with an
+/// `interrupted` error.
+#[cfg(unix)]
+#[test]
+fn cli_ctrl_c_releases_stiffness_and_closes_the_log() {
+    let s = setup();
+    let dir = tempfile::tempdir().unwrap();
+    let cal_path = dir.path().join("cal.json");
+    std::fs::write(&cal_path, serde_json::to_string(&s.cal).unwrap()).unwrap();
+    let pads_path = dir.path().join("pads.bin");
+    // 10 s of unloaded pads: the squeeze never reaches contact, so only the
+    // interrupt can end the run before its 10 s timeout.
+    let zero = |side| counts_for(&s.cal, side, 0.0);
+    std::fs::write(&pads_path, wire(850, zero(Side::Left), zero(Side::Right))).unwrap();
+    let log = dir.path().join("run.mcap");
+    let bridge = spawn(fake_for(&s, Fault::None));
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_padgrip"))
+        .current_dir(root())
+        .args(["execute", PLAN, "--target", "nao", "--robot", &bridge.addr])
+        .arg("--calibration")
+        .arg(&cal_path)
+        .arg("--pads-replay")
+        .arg(&pads_path)
+        .arg("--log")
+        .arg(&log)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    let killed = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("interrupted"), "{stderr}");
+    let r = Run {
+        code: out.status.code(),
+        stderr,
+        reqs: decode(&bridge.finish()),
+        dir,
+        log,
+    };
+    check_stopped(&r);
+    check_log(&r, "interrupted");
+    // Stopped within a second of the signal: at most 1.5 s + 1 s of periods.
+    assert!(
+        commanded(&r.reqs).len() < (2.5 * 85.0) as usize,
+        "{}",
+        commanded(&r.reqs).len()
+    );
+}
