@@ -827,7 +827,7 @@ fn cli_ctrl_c_releases_stiffness_and_closes_the_log() {
     std::fs::write(&pads_path, wire(850, zero(Side::Left), zero(Side::Right))).unwrap();
     let log = dir.path().join("run.mcap");
     let bridge = spawn(fake_for(&s, Fault::None));
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_padgrip"))
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_padgrip"))
         .current_dir(root())
         .args(["execute", PLAN, "--target", "nao", "--robot", &bridge.addr])
         .arg("--calibration")
