@@ -44,7 +44,7 @@ def row(name, m):
     s = m.get("slip") or {}
     outcome = status(m)
     return (
-        f"| {name} | {m['controller']} | {num(f['rmse'])} | {num(f['min_reference'], 2)}–{num(f['max_reference'], 2)} "
+        f"| {name} | {m['controller']} | {num(f['rmse'])} | {num(m['force_rmse_after_contact'])} | {num(f['min_reference'], 2)}–{num(f['max_reference'], 2)} "
         f"| {pct(c[0]['within_dead_zone'])} / {pct(c[1]['within_dead_zone'])} "
         f"| {pct(tc[0].get('within_dead_zone'))} / {pct(tc[1].get('within_dead_zone'))} "
         f"| {mm(c[0]['mean_m'])} / {mm(c[1]['mean_m'])} | {mm(c[0]['max_m'])} / {mm(c[1]['max_m'])} "
@@ -60,9 +60,9 @@ def main():
         "is established; CoP columns left / right pad; *true* = the contact's own CoP in the simulator; "
         "slip = largest box motion relative to a pad since the grasp (ground truth).",
         "",
-        "| run | controller | force RMSE (N) | reference (N) | CoP ≤ 10 mm | true CoP ≤ 10 mm "
+        "| run | controller | force RMSE (N) | RMSE from contact (N) | reference (N) | CoP ≤ 10 mm | true CoP ≤ 10 mm "
         "| CoP mean (mm) | CoP max (mm) | slip (mm) | slip (deg) | box |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name in ["exp1_hybrid", "exp1_hybrid_gate", "exp2_hybrid", "exp3_hybrid", "exp3_force-only", "exp4_hybrid", "exp4_force-only"]:
         lines.append(row(name, load(runs, name)))
@@ -88,6 +88,26 @@ def main():
 
             out = status(o)
             lines.append(f"| {label} | {f} | {slip(h)} | {within(h)} | {slip(o)} | {within(o)} | {out} |")
+    lines += [
+        "",
+        "Experiment 1 over five seeds (each seed draws other load-cell gains, offsets, "
+        "mounting errors and CoP bias, and other noise; each run calibrates its own pads):",
+        "",
+        "| seed | force RMSE (N) | CoP ≤ 10 mm (measured) | true CoP ≤ 10 mm | CoP max (mm) | slip (mm / deg) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for seed in range(1, 6):
+        m = load(runs, f"seeds_exp1_{seed}")
+        f = m["force_after_grasp"]
+        c = m["cop_after_grasp"]
+        tc = m.get("true_cop_after_grasp") or [{}, {}]
+        s = m.get("slip") or {}
+        lines.append(
+            f"| {seed} | {num(f['rmse'])} | {pct(c[0]['within_dead_zone'])} / {pct(c[1]['within_dead_zone'])} "
+            f"| {pct(tc[0].get('within_dead_zone'))} / {pct(tc[1].get('within_dead_zone'))} "
+            f"| {mm(c[0]['max_m'])} / {mm(c[1]['max_m'])} "
+            f"| {mm(s.get('translation_max_m'))} / {num(s.get('rotation_max_deg'), 2)} |"
+        )
     lines.append("<!-- results:end -->")
     block = "\n".join(lines)
     text = open(doc).read() if os.path.exists(doc) else "<!-- results:begin -->\n<!-- results:end -->\n"

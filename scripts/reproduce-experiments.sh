@@ -12,6 +12,7 @@
 #                         the plans' references (3 N)
 #   squeeze sweep         exp3 and exp4, both controllers, constant squeeze
 #                         forces 2, 3, 4, 8 N, 10° misalignment
+#   seeds                 exp1 with seeds 1..5 (other load-cell errors)
 # Needs: cargo, python3 (standard library only, for the table).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -24,10 +25,10 @@ RUNS=${RUNS:-runs/experiments}
 mkdir -p "$OUT" "$RUNS"
 SEED=${SEED:-1}
 
-run() { # name plan [execute args...]
+run() { # name plan [execute args...]   (seed: $SEED)
     local name=$1 plan=$2
     shift 2
-    echo "== $name: padgrip execute $plan $*" >&2
+    echo "== $name: padgrip execute $plan --seed $SEED $*" >&2
     # A run that loses the box exits 1 but still writes its metrics.
     "$PADGRIP" execute "$plan" --seed "$SEED" -q \
         --metrics "$RUNS/$name.json" --samples "$RUNS/$name.csv" "$@" >/dev/null || true
@@ -50,6 +51,9 @@ for e in 3 4; do
             run "sweep_exp${e}_${c}_${f}N" "$plan" --controller "$c" --misalign-deg 10 --force "$f"
         done
     done
+done
+for seed in 1 2 3 4 5; do
+    SEED=$seed run "seeds_exp1_$seed" plans/exp1_horizontal.plan.json
 done
 run exp4_force-only_2N_figure plans/exp4_lift_tilted.plan.json --controller force-only \
     --misalign-deg 10 --force 2 --plot "$OUT/exp4_force-only_2N.png" \

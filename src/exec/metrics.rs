@@ -81,6 +81,12 @@ pub struct Metrics {
     pub duration: f64,
     /// Target time the grasp was established, s (None: never).
     pub grasp_time: Option<f64>,
+    /// Target time of first contact (the mean force above ξ, the force
+    /// loop's switch to f_d2), s.
+    pub contact_time: Option<f64>,
+    /// RMSE of the mean force against the reference from first contact to
+    /// the end (includes the squeeze transient), N.
+    pub force_rmse_after_contact: Option<f64>,
     /// CoP dead zone the `within_dead_zone` fractions use, m.
     pub cop_dead_zone: f64,
     pub force_after_grasp: ForceStats,
@@ -140,6 +146,9 @@ pub struct MetricsBuilder {
     dead_zone: f64,
     t: f64,
     grasp_time: Option<f64>,
+    contact_time: Option<f64>,
+    c_sq: f64,
+    c_n: usize,
     rel0: Option<[Isometry3<f64>; 2]>,
     f_sq: f64,
     f_max_err: f64,
@@ -174,6 +183,9 @@ impl MetricsBuilder {
             dead_zone,
             t: 0.0,
             grasp_time: None,
+            contact_time: None,
+            c_sq: 0.0,
+            c_n: 0,
             rel0: None,
             f_sq: 0.0,
             f_max_err: 0.0,
@@ -221,10 +233,12 @@ impl MetricsBuilder {
     }
 
     /// Record one period; returns its sample.
+    #[allow(clippy::too_many_arguments)]
     pub fn sample(
         &mut self,
         t: f64,
         phase: Phase,
+        in_contact: bool,
         readings: &[PadReading; 2],
         f_d: f64,
         truth: Option<&Truth>,
@@ -235,6 +249,14 @@ impl MetricsBuilder {
         let cop = readings.map(|r| r.cop.map(|c| [c.x, c.y]));
         let cop_distance = readings.map(|r| r.cop.map(|c| c.norm()));
         let after = self.grasp_time.is_some() && matches!(phase, Phase::Track | Phase::Hold);
+        if in_contact {
+            if self.contact_time.is_none() {
+                self.contact_time = Some(t);
+            }
+            let e = f_mean - f_d;
+            self.c_sq += e * e;
+            self.c_n += 1;
+        }
         if after {
             let e = f_mean - f_d;
             self.f_sq += e * e;
@@ -309,6 +331,8 @@ impl MetricsBuilder {
             controller: self.controller.name(),
             duration: self.t,
             grasp_time: self.grasp_time,
+            contact_time: self.contact_time,
+            force_rmse_after_contact: (self.c_n > 0).then(|| (self.c_sq / self.c_n as f64).sqrt()),
             cop_dead_zone: self.dead_zone,
             force_after_grasp: ForceStats {
                 rmse: some.then(|| (self.f_sq / self.f_n as f64).sqrt()),

@@ -856,6 +856,7 @@ impl<'a> Run<'a> {
         let sample = self.metrics.sample(
             obs.t,
             phase,
+            self.force.latched(),
             &readings,
             self.force.desired(),
             truth.as_ref(),
