@@ -216,6 +216,7 @@ fn joint_limit_is_kept_by_the_inequality_path() {
     };
     let mut q = Vec::new();
     let sol = tr.solve(&robot, &q0, &cmd, &mut q).unwrap();
+    println!("at the limit: {sol:?}");
     assert!(sol.limits_active, "{sol:?}");
     assert!(robot.within_limits(&q, 0.0));
     assert!(

@@ -269,7 +269,9 @@ impl Tracker {
                 && !self.within_limits(robot, d)
             {
                 limits_active = true;
-                delta = self.clarabel_step(robot, q_node, true);
+                delta = self
+                    .active_set_step(robot, q_node, true)
+                    .or_else(|| self.clarabel_step(robot, q_node, true));
             }
             let d = match delta {
                 Some(d) => d,
@@ -280,7 +282,10 @@ impl Tracker {
                         d
                     } else {
                         limits_active = true;
-                        match self.clarabel_step(robot, q_node, false) {
+                        match self
+                            .active_set_step(robot, q_node, false)
+                            .or_else(|| self.clarabel_step(robot, q_node, false))
+                        {
                             Some(d) => d,
                             None => break,
                         }
@@ -461,6 +466,94 @@ impl Tracker {
             return None;
         }
         Some(x.rows(0, n).into_owned())
+    }
+
+    /// The step with the joint limits as a primal active set: joints whose
+    /// step would cross a bound are fixed on it (extra equality rows), and
+    /// released again when their multiplier says the bound pulls instead of
+    /// pushes. `hard` keeps the hard rows as equalities, otherwise they are
+    /// in the least squares. `None` when the rows become dependent with the
+    /// fixed joints, or after `2n` changes (then Clarabel solves it).
+    fn active_set_step(
+        &mut self,
+        robot: &Robot,
+        q_node: &[f64],
+        hard: bool,
+    ) -> Option<DVector<f64>> {
+        let n = robot.dof();
+        self.fill_hessian(n, q_node, !hard);
+        let nh = if hard { HARD } else { 0 };
+        // bound[j]: None free, Some(true) upper, Some(false) lower.
+        let mut bound: Vec<Option<bool>> = vec![None; n];
+        for _ in 0..2 * n {
+            let fixed: Vec<usize> = (0..n).filter(|&j| bound[j].is_some()).collect();
+            let m = n + nh + fixed.len();
+            let mut k = DMatrix::<f64>::zeros(m, m);
+            let mut r = DVector::<f64>::zeros(m);
+            k.view_mut((0, 0), (n, n))
+                .copy_from(&self.kkt.view((0, 0), (n, n)));
+            for a in 0..n {
+                r[a] = -self.rhs[a];
+            }
+            for h in 0..nh {
+                for a in 0..n {
+                    k[(n + h, a)] = self.c_mat[(h, a)];
+                    k[(a, n + h)] = self.c_mat[(h, a)];
+                }
+                r[n + h] = -self.c_val[h];
+            }
+            for (f, &j) in fixed.iter().enumerate() {
+                let row = n + nh + f;
+                k[(row, j)] = 1.0;
+                k[(j, row)] = 1.0;
+                r[row] = if bound[j] == Some(true) {
+                    robot.upper[j] - self.q[j]
+                } else {
+                    robot.lower[j] - self.q[j]
+                };
+            }
+            let x = k.lu().solve(&r)?;
+            if !x.iter().all(|v| v.is_finite()) {
+                return None;
+            }
+            // The multiplier ν of d_j = bound − q_j enters stationarity as
+            // H d + g + Cᵀλ + ν e_j = 0: an active upper bound needs ν ≥ 0
+            // (it pushes d_j down), a lower one ν ≤ 0. Release a bound
+            // whose multiplier has the other sign (it would pull).
+            let wrong = fixed.iter().enumerate().find(|&(f, &j)| {
+                let nu = x[n + nh + f];
+                if bound[j] == Some(true) {
+                    nu < -1e-12
+                } else {
+                    nu > 1e-12
+                }
+            });
+            if let Some((_, &j)) = wrong {
+                bound[j] = None;
+                continue;
+            }
+            let d = x.rows(0, n).into_owned();
+            // The most violated free bound joins the active set.
+            let worst = (0..n)
+                .filter(|&j| bound[j].is_none())
+                .map(|j| {
+                    let v = self.q[j] + d[j];
+                    let over = (v - robot.upper[j]).max(robot.lower[j] - v);
+                    (j, over, v > robot.upper[j])
+                })
+                .filter(|&(_, over, _)| over > 0.0)
+                .max_by(|a, b| a.1.total_cmp(&b.1));
+            match worst {
+                None => return Some(d),
+                Some((j, _, upper)) => {
+                    if fixed.len() + 1 + nh > n {
+                        return None;
+                    }
+                    bound[j] = Some(upper);
+                }
+            }
+        }
+        None
     }
 
     /// Everything in least squares (hard rows weighted `weight_hard`).
