@@ -149,24 +149,14 @@ fn mount_solve_warm(b: divan::Bencher) {
 /// one integration step (1/1020 s) and one 85 Hz control period (12 steps).
 fn full_scene() -> (padgrip::robot::Robot, padgrip::sim::scene::Scene) {
     use padgrip::control::tracking::{PadCommand, Settings, Tracker};
+    use padgrip::exec::sim_target::scene_params;
     use padgrip::plan::file::Plan;
     use padgrip::robot::Robot;
-    use padgrip::sim::scene::{BoxParams, Scene, SceneParams};
+    use padgrip::sim::scene::Scene;
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     let robot = Robot::load(&root.join("robots/nao.yaml")).unwrap();
     let plan = Plan::load(&root.join("plans/exp3_lift_vertical.plan.json")).unwrap();
-    let b = &plan.box_;
-    let params = SceneParams::new(
-        &robot,
-        BoxParams {
-            mass: b.mass,
-            size: b.size,
-            com_offset: b.com_offset,
-            side_tilt_deg: b.side_tilt_deg,
-        },
-        b.mu,
-        1,
-    );
+    let params = scene_params(&robot, &plan, 1);
     let mut tr = Tracker::new(&robot, Settings::default()).unwrap();
     let mut q = Vec::new();
     let cmd = |ds| PadCommand {

@@ -7,12 +7,11 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use padgrip::exec::sim_target::{SimTarget, Support, bench_calibration};
+use padgrip::exec::sim_target::{SimTarget, Support, bench_calibration, scene_params};
 use padgrip::exec::target::{Observation, Target, TargetError, Truth};
 use padgrip::exec::{self, Outcome, Settings};
 use padgrip::plan::file::Plan;
 use padgrip::robot::Robot;
-use padgrip::sim::scene::{BoxParams, SceneParams};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -82,18 +81,7 @@ fn run(
 ) -> (Outcome, Faulty) {
     let robot = Arc::new(Robot::load(&root().join("robots/nao.yaml")).unwrap());
     let plan = Plan::load(&root().join("plans/exp3_lift_vertical.plan.json")).unwrap();
-    let b = &plan.box_;
-    let scene = SceneParams::new(
-        &robot,
-        BoxParams {
-            mass: b.mass,
-            size: b.size,
-            com_offset: b.com_offset,
-            side_tilt_deg: b.side_tilt_deg,
-        },
-        b.mu,
-        1,
-    );
+    let scene = scene_params(&robot, &plan, 1);
     let cal = bench_calibration(&robot, &scene).unwrap();
     let interrupt = Arc::new(AtomicBool::new(false));
     let mut target = Faulty {

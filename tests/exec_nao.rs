@@ -23,7 +23,7 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use assert_cmd::Command;
-use padgrip::exec::sim_target::{SimTarget, Support, bench_calibration};
+use padgrip::exec::sim_target::{SimTarget, Support, bench_calibration, scene_params};
 use padgrip::exec::target::{Observation, PadSample, Target, TargetError, Truth};
 use padgrip::exec::{self, Outcome, Settings};
 use padgrip::nao::protocol::{self, Reply, Request};
@@ -33,7 +33,8 @@ use padgrip::plan::file::Plan;
 use padgrip::robot::Robot;
 use padgrip::sensing::reading::Calibration;
 use padgrip::sensing::wire::{Frame, encode};
-use padgrip::sim::scene::{BoxParams, SceneParams};
+use padgrip::sim::scene::SceneParams;
+
 use serde_json::Value;
 
 const PLAN: &str = "plans/exp1_horizontal.plan.json";
@@ -56,18 +57,7 @@ struct Setup {
 fn setup() -> Setup {
     let robot = Arc::new(Robot::load(&root().join("robots/nao.yaml")).unwrap());
     let plan = Plan::load(&root().join(PLAN)).unwrap();
-    let b = &plan.box_;
-    let scene = SceneParams::new(
-        &robot,
-        BoxParams {
-            mass: b.mass,
-            size: b.size,
-            com_offset: b.com_offset,
-            side_tilt_deg: b.side_tilt_deg,
-        },
-        b.mu,
-        SEED,
-    );
+    let scene = scene_params(&robot, &plan, SEED);
     let cal = bench_calibration(&robot, &scene).unwrap();
     Setup {
         robot,
@@ -656,39 +646,40 @@ fn cli_connection_lost_mid_plan() {
     check_log(&r, "connection");
 }
 
-/// The 6th state reply is not JSON: protocol error, then stop and
-/// stiffness off still go out on the (framed, alive) connection.
+/// A bridge fault from the 6th state request on: exit 1 with `needles` in
+/// stderr, `log_cause` in the log's error event, then stop and stiffness
+/// off still go out on the (framed, alive) connection; 5 commands were sent
+/// (begin's state + 5 ticks; the 5th tick's reply was the fault).
+fn bridge_fault(fault: Fault, needles: &[&str], log_cause: &str) {
+    let s = setup();
+    let r = cli_run(&s, fake_for(&s, fault), &zero_pads(&s));
+    assert_eq!(r.code, Some(1), "{}", r.stderr);
+    for n in needles {
+        assert!(r.stderr.contains(n), "{n:?} in {}", r.stderr);
+    }
+    check_stopped(&r);
+    check_log(&r, log_cause);
+    assert_eq!(commanded(&r.reqs).len(), 5);
+}
+
+/// The 6th state reply is not JSON: protocol error.
 #[test]
 fn cli_garbage_reply_from_the_bridge() {
-    let s = setup();
-    let r = cli_run(&s, fake_for(&s, Fault::GarbageAtState(6)), &zero_pads(&s));
-    assert_eq!(r.code, Some(1), "{}", r.stderr);
-    assert!(
-        r.stderr.contains("nao target: protocol: bridge reply"),
-        "{}",
-        r.stderr
+    bridge_fault(
+        Fault::GarbageAtState(6),
+        &["nao target: protocol: bridge reply", "garbage"],
+        "bad JSON",
     );
-    assert!(r.stderr.contains("garbage"), "{}", r.stderr);
-    check_stopped(&r);
-    check_log(&r, "bad JSON");
-    // begin's state + 5 ticks; the 5th tick's reply was the garbage.
-    assert_eq!(commanded(&r.reqs).len(), 5);
 }
 
 /// The 6th state reply echoes the previous seq: out of order, refused.
 #[test]
 fn cli_out_of_order_reply_from_the_bridge() {
-    let s = setup();
-    let r = cli_run(&s, fake_for(&s, Fault::WrongSeqAtState(6)), &zero_pads(&s));
-    assert_eq!(r.code, Some(1), "{}", r.stderr);
-    assert!(
-        r.stderr.contains("out of order or duplicated"),
-        "{}",
-        r.stderr
+    bridge_fault(
+        Fault::WrongSeqAtState(6),
+        &["out of order or duplicated"],
+        "out of order",
     );
-    check_stopped(&r);
-    check_log(&r, "out of order");
-    assert_eq!(commanded(&r.reqs).len(), 5);
 }
 
 /// The bridge stops answering state requests from the 6th on: after 3
@@ -696,24 +687,16 @@ fn cli_out_of_order_reply_from_the_bridge() {
 /// and stiffness off still go out (this bridge answers them).
 #[test]
 fn cli_bridge_silent_times_out() {
-    let s = setup();
-    let r = cli_run(&s, fake_for(&s, Fault::SilentFromState(6)), &zero_pads(&s));
-    assert_eq!(r.code, Some(1), "{}", r.stderr);
-    assert!(
-        r.stderr.contains(
-            "nao target: timeout: bridge silent while waiting 35.3 ms for the state reply"
-        ),
-        "{}",
-        r.stderr
+    bridge_fault(
+        Fault::SilentFromState(6),
+        &["nao target: timeout: bridge silent while waiting 35.3 ms for the state reply"],
+        "bridge silent",
     );
-    check_stopped(&r);
-    check_log(&r, "bridge silent");
-    assert_eq!(commanded(&r.reqs).len(), 5);
 }
 
 /// A robot with LHand where the plan has LWristYaw: refused at hello, exit
-/// 2, nothing but hello sent. The CLI opens the log only after connecting,
-/// so a refused run leaves no log file (and no partial one).
+/// 2, nothing but hello sent; the log (opened before connecting) is closed
+/// with the refusal as its only event.
 #[test]
 fn cli_robot_with_other_joint_names_is_refused_before_motion() {
     let s = setup();

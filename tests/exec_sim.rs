@@ -11,11 +11,11 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
 use assert_cmd::Command;
-use padgrip::exec::sim_target::{SimTarget, Support, bench_calibration};
+use padgrip::exec::sim_target::{SimTarget, Support, bench_calibration, scene_params};
 use padgrip::exec::{self, Controller, Outcome, Settings};
 use padgrip::plan::file::Plan;
 use padgrip::robot::Robot;
-use padgrip::sim::scene::{BoxParams, SceneParams};
+
 use serde_json::Value;
 
 fn root() -> PathBuf {
@@ -25,18 +25,7 @@ fn root() -> PathBuf {
 fn run(plan: &str, settings: Settings, support: Support, seed: u64) -> Outcome {
     let robot = Arc::new(Robot::load(&root().join("robots/nao.yaml")).unwrap());
     let plan = Plan::load(&root().join("plans").join(plan)).unwrap();
-    let b = &plan.box_;
-    let scene = SceneParams::new(
-        &robot,
-        BoxParams {
-            mass: b.mass,
-            size: b.size,
-            com_offset: b.com_offset,
-            side_tilt_deg: b.side_tilt_deg,
-        },
-        b.mu,
-        seed,
-    );
+    let scene = scene_params(&robot, &plan, seed);
     let cal = bench_calibration(&robot, &scene).unwrap();
     let mut target = SimTarget::new(
         robot.clone(),

@@ -6,14 +6,14 @@ use std::path::PathBuf;
 
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector2, Vector3};
 use padgrip::control::tracking::{PadCommand, Settings, Tracker};
-use padgrip::exec::sim_target::bench_calibration;
+use padgrip::exec::sim_target::{bench_calibration, scene_params};
 use padgrip::pad::Side;
 use padgrip::plan::file::Plan;
 use padgrip::robot::Robot;
 use padgrip::sim::BodyVelocity;
 use padgrip::sim::contact::{ContactModel, FacePlane};
 use padgrip::sim::mount::Mount;
-use padgrip::sim::scene::{BoxParams, Scene, SceneParams};
+use padgrip::sim::scene::{Scene, SceneParams};
 use padgrip::sim::servo::ServoParams;
 
 fn root() -> PathBuf {
@@ -29,18 +29,7 @@ struct Setup {
 fn setup(plan: &str) -> Setup {
     let robot = Robot::load(&root().join("robots/nao.yaml")).unwrap();
     let plan = Plan::load(&root().join("plans").join(plan)).unwrap();
-    let b = &plan.box_;
-    let params = SceneParams::new(
-        &robot,
-        BoxParams {
-            mass: b.mass,
-            size: b.size,
-            com_offset: b.com_offset,
-            side_tilt_deg: b.side_tilt_deg,
-        },
-        b.mu,
-        1,
-    );
+    let params = scene_params(&robot, &plan, 1);
     Setup {
         robot,
         plan,

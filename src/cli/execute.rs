@@ -10,7 +10,7 @@ use super::CliError;
 use crate::contact::rules::Method;
 use crate::control::alignment::DeadZone;
 use crate::exec::log::RunLog;
-use crate::exec::sim_target::{SimTarget, Support, bench_calibration};
+use crate::exec::sim_target::{SimTarget, Support, bench_calibration, scene_params};
 use crate::exec::target::{Observation, Target, TargetError};
 use crate::exec::{self, Controller, ExecError, Outcome, Progress, Settings};
 use crate::nao::pads::{PadSource, ReplayPads, SerialPads};
@@ -19,7 +19,7 @@ use crate::nao::{NaoConfig, NaoTarget};
 use crate::plan::file::Plan;
 use crate::robot::Robot;
 use crate::sensing::reading::Calibration;
-use crate::sim::scene::{BoxParams, SceneParams};
+use crate::sim::scene::SceneParams;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum TargetKind {
@@ -298,18 +298,7 @@ pub fn run(a: Args) -> Result<(), CliError> {
     };
     settings.validate().map_err(CliError::input)?;
     exec::check_forces(&plan, &settings).map_err(CliError::input)?;
-    let b = &plan.box_;
-    let scene = SceneParams::new(
-        &robot,
-        BoxParams {
-            mass: b.mass,
-            size: b.size,
-            com_offset: b.com_offset,
-            side_tilt_deg: b.side_tilt_deg,
-        },
-        b.mu,
-        a.seed,
-    );
+    let scene = scene_params(&robot, &plan, a.seed);
     scene
         .validate(robot.dof())
         .map_err(|e| CliError::input(format!("simulator: {e}")))?;

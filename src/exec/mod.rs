@@ -714,15 +714,13 @@ impl<'a> Run<'a> {
                 let q_node = lerp(&a.q, &b.q, frac);
                 prog.plan_time = a.t + (b.t - a.t) * frac;
                 let box_node = interpolate_pose(&a.box_.to_isometry(), &b.box_.to_isometry(), frac);
-                self.control_step(&q_node, Some((f_ref, &box_node)))?;
-                let mut q = self.q_buf.clone();
-                self.clamp(&mut q);
-                self.send(
+                self.tracked_period(
                     target,
                     log,
-                    &q,
+                    &q_node,
+                    f_ref,
+                    &box_node,
                     Phase::Track,
-                    Some(&box_node),
                     &mut prog,
                     progress,
                     interrupt,
@@ -740,15 +738,13 @@ impl<'a> Run<'a> {
         );
         let hold = (self.s.hold_time * self.s.rate).round() as usize;
         for _ in 0..hold {
-            self.control_step(&last.q, Some((f_last, &box_last)))?;
-            let mut q = self.q_buf.clone();
-            self.clamp(&mut q);
-            self.send(
+            self.tracked_period(
                 target,
                 log,
-                &q,
+                &last.q,
+                f_last,
+                &box_last,
                 Phase::Hold,
-                Some(&box_last),
                 &mut prog,
                 progress,
                 interrupt,
@@ -758,6 +754,36 @@ impl<'a> Run<'a> {
             l.event(self.t, "done", "plan complete");
         }
         Ok(())
+    }
+
+    /// One tracking (or hold) period at the plan node `q_node`: the loops
+    /// with the force reference `f_ref`, the clamps, the command.
+    #[allow(clippy::too_many_arguments)]
+    fn tracked_period(
+        &mut self,
+        target: &mut dyn Target,
+        log: &mut Option<&mut RunLog>,
+        q_node: &[f64],
+        f_ref: f64,
+        box_node: &Isometry3<f64>,
+        phase: Phase,
+        prog: &mut Progress,
+        progress: &mut dyn FnMut(&Progress),
+        interrupt: &AtomicBool,
+    ) -> Result<(), ExecError> {
+        self.control_step(q_node, Some((f_ref, box_node)))?;
+        let mut q = self.q_buf.clone();
+        self.clamp(&mut q);
+        self.send(
+            target,
+            log,
+            &q,
+            phase,
+            Some(box_node),
+            prog,
+            progress,
+            interrupt,
+        )
     }
 
     /// The loops for one period at `q_node`; `track` = (segment force

@@ -7,11 +7,12 @@ use std::sync::Arc;
 use nalgebra::Isometry3;
 
 use super::target::{Observation, Target, TargetError, Truth};
+use crate::plan::file::Plan;
 use crate::robot::Robot;
 use crate::sensing::calibrate::{self, FitSettings};
 use crate::sensing::reading::Calibration;
 use crate::sensing::session::{self, SessionSpec};
-use crate::sim::scene::{Scene, SceneParams};
+use crate::sim::scene::{BoxParams, Scene, SceneParams};
 
 /// What happens to the box's support once the grasp is established.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -79,6 +80,23 @@ impl SimTarget {
             pads: scene.take_samples(),
         }
     }
+}
+
+/// The simulator's defaults for `plan`'s box (mass, size, CoM offset,
+/// side tilt, μ) on `robot`, with the load cells of `seed`.
+pub fn scene_params(robot: &Robot, plan: &Plan, seed: u64) -> SceneParams {
+    let b = &plan.box_;
+    SceneParams::new(
+        robot,
+        BoxParams {
+            mass: b.mass,
+            size: b.size,
+            com_offset: b.com_offset,
+            side_tilt_deg: b.side_tilt_deg,
+        },
+        b.mu,
+        seed,
+    )
 }
 
 /// A bench calibration of the simulator's pads for `seed`: the synthetic

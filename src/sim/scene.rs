@@ -492,23 +492,39 @@ impl Scene {
         }
     }
 
+    /// Box velocity field.
+    fn box_velocity(&self) -> BodyVelocity {
+        BodyVelocity {
+            point: self.com,
+            linear: self.velocity,
+            angular: self.angular_velocity,
+        }
+    }
+
+    /// Nominal pad frame (hand) and actual pad frame (after the tilt) of
+    /// pad `i`, after `fk`.
+    fn pad_frames(&self, i: usize) -> (Isometry3<f64>, Isometry3<f64>) {
+        let hand = self.ws.frames.poses[self.pad_links[i]] * self.pad_offsets[i];
+        (hand, self.mount.pad_pose(&hand, &self.tilt[i]))
+    }
+
+    /// Gripped face `i` of the box at pose `bp`, world.
+    fn face(&self, i: usize, bp: &Isometry3<f64>) -> FacePlane {
+        FacePlane {
+            pose: bp * self.shape.faces[i].pose,
+            half_extents: self.shape.faces[i].half_extents,
+        }
+    }
+
     /// Kinematics and contacts at the current state (no time step).
     fn refresh(&mut self, robot: &Robot) {
         let _ = robot.fk(&self.q, &mut self.ws);
         let bp = self.box_pose();
-        let bv = BodyVelocity {
-            point: self.com,
-            linear: self.velocity,
-            angular: self.angular_velocity,
-        };
+        let bv = self.box_velocity();
         for i in 0..2 {
-            let hand = self.ws.frames.poses[self.pad_links[i]] * self.pad_offsets[i];
-            let pose = self.mount.pad_pose(&hand, &self.tilt[i]);
+            let (_, pose) = self.pad_frames(i);
             self.pad_poses[i] = pose;
-            let face = FacePlane {
-                pose: bp * self.shape.faces[i].pose,
-                half_extents: self.shape.faces[i].half_extents,
-            };
+            let face = self.face(i, &bp);
             let pv = BodyVelocity::zero();
             self.contact
                 .evaluate_into(&pose, &pv, &face, &bv, &mut self.results[i]);
@@ -590,14 +606,9 @@ impl Scene {
         }
         // Pad–box contacts.
         let bp = self.box_pose();
-        let bv = BodyVelocity {
-            point: self.com,
-            linear: self.velocity,
-            angular: self.angular_velocity,
-        };
+        let bv = self.box_velocity();
         for i in 0..2 {
-            let hand = self.ws.frames.poses[self.pad_links[i]] * self.pad_offsets[i];
-            let pose = self.mount.pad_pose(&hand, &self.tilt[i]);
+            let (hand, pose) = self.pad_frames(i);
             self.pad_poses[i] = pose;
             let o = pose.translation.vector;
             let pivot = self.mount.pivot(&hand);
@@ -630,10 +641,7 @@ impl Scene {
                 linear: Vector3::new(twist[0], twist[1], twist[2]),
                 angular: Vector3::new(twist[3], twist[4], twist[5]),
             };
-            let face = FacePlane {
-                pose: bp * self.shape.faces[i].pose,
-                half_extents: self.shape.faces[i].half_extents,
-            };
+            let face = self.face(i, &bp);
             self.contact
                 .evaluate_into(&pose, &pv, &face, &bv, &mut self.results[i]);
             let res = &self.results[i];
