@@ -216,12 +216,12 @@ fn bar(p: &Progress) -> String {
 pub fn samples_csv(o: &Outcome) -> String {
     let opt = |v: Option<f64>| v.map(|x| format!("{x:.6}")).unwrap_or_default();
     let mut s = String::from(
-        "t,phase,force_left,force_right,force_mean,force_reference,cop_left_x,cop_left_y,cop_right_x,cop_right_y,cop_distance_left,cop_distance_right,true_force_left,true_force_right,slip_translation,slip_rotation_deg,box_z,box_z_planned\n",
+        "t,phase,force_left,force_right,force_mean,force_reference,cop_left_x,cop_left_y,cop_right_x,cop_right_y,cop_distance_left,cop_distance_right,true_force_left,true_force_right,slip_translation,slip_rotation_deg,box_z,box_z_planned,offset,align_step_left,align_step_right,live_requirement,tracking_met\n",
     );
     for r in &o.samples {
         let c = |i: usize, k: usize| opt(r.cop[i].map(|c| c[k]));
         s.push_str(&format!(
-            "{:.6},{},{:.6},{:.6},{:.6},{:.6},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{:.6},{},{:.6},{:.6},{:.6},{:.6},{},{},{},{},{},{},{},{},{},{},{},{},{:.9},{:.9},{:.9},{},{}\n",
             r.t,
             r.phase,
             r.force[0],
@@ -240,6 +240,11 @@ pub fn samples_csv(o: &Outcome) -> String {
             opt(r.slip_rotation_deg),
             opt(r.box_z),
             opt(r.box_z_planned),
+            r.offset,
+            r.align_step[0],
+            r.align_step[1],
+            opt(r.live_requirement),
+            r.tracking_met,
         ));
     }
     s

@@ -49,7 +49,10 @@ fn schema(name: &str) -> serde_json::Value {
         "padgrip.ControlState" => json!({
             "title": name, "type": "object",
             "properties": {"timestamp": time, "phase": {"type": "string"}, "force_mean": num,
-                "force_reference": num, "force_error": num}
+                "force_reference": num, "force_error": num,
+                "offset": {"type": "number", "description": "squeeze offset, m, > 0 open"},
+                "align_step_deg": nums, "live_requirement": {"type": ["number", "null"]},
+                "tracking_met": {"type": "boolean"}}
         }),
         "padgrip.SimTruth" => json!({
             "title": name, "type": "object",
@@ -215,7 +218,11 @@ impl RunLog {
             ns,
             &json!({"timestamp": ts, "phase": sample.phase, "force_mean": sample.force_mean,
                 "force_reference": sample.force_reference,
-                "force_error": sample.force_mean - sample.force_reference}),
+                "force_error": sample.force_mean - sample.force_reference,
+                "offset": sample.offset,
+                "align_step_deg": [sample.align_step[0].to_degrees(), sample.align_step[1].to_degrees()],
+                "live_requirement": sample.live_requirement,
+                "tracking_met": sample.tracking_met}),
         );
         if let Some(tr) = truth {
             let p = tr.box_pose.translation.vector;

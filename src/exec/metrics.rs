@@ -38,6 +38,14 @@ pub struct Sample {
     pub slip_rotation_deg: Option<f64>,
     pub box_z: Option<f64>,
     pub box_z_planned: Option<f64>,
+    /// Controller state of the command sent this period: the squeeze
+    /// offset (m, > 0 open), each pad's alignment step (rad), the live
+    /// limit-surface requirement (N, hybrid, tracking), and whether the
+    /// tracking QP met its hard rows.
+    pub offset: f64,
+    pub align_step: [f64; 2],
+    pub live_requirement: Option<f64>,
+    pub tracking_met: bool,
 }
 
 /// Mean, max and the fraction within the dead zone of a pad's |CoP|.
@@ -167,6 +175,8 @@ pub struct MetricsBuilder {
     limits: usize,
     max_req: Option<f64>,
     min_offset: f64,
+    last_control: (f64, [f64; 2], Option<f64>),
+    last_met: bool,
 }
 
 fn relative(truth: &Truth) -> [Isometry3<f64>; 2] {
@@ -204,6 +214,8 @@ impl MetricsBuilder {
             limits: 0,
             max_req: None,
             min_offset: f64::INFINITY,
+            last_control: (0.0, [0.0; 2], None),
+            last_met: true,
         }
     }
 
@@ -212,7 +224,8 @@ impl MetricsBuilder {
         self.rel0 = truth.map(relative);
     }
 
-    pub fn control(&mut self, _f_d: f64, f_req: Option<f64>, offset: f64, _angles: [f64; 2]) {
+    pub fn control(&mut self, _f_d: f64, f_req: Option<f64>, offset: f64, angles: [f64; 2]) {
+        self.last_control = (offset, angles, f_req);
         if let Some(r) = f_req {
             self.max_req = Some(self.max_req.map_or(r, |m: f64| m.max(r)));
         }
@@ -220,6 +233,7 @@ impl MetricsBuilder {
     }
 
     pub fn tracking(&mut self, sol: &Solution) {
+        self.last_met = sol.status == Status::Met;
         match sol.status {
             Status::Met => self.met += 1,
             Status::LeastSquares => self.ls += 1,
@@ -285,6 +299,10 @@ impl MetricsBuilder {
             slip_rotation_deg: None,
             box_z: None,
             box_z_planned: box_node.map(|b| b.translation.z),
+            offset: self.last_control.0,
+            align_step: self.last_control.1,
+            live_requirement: self.last_control.2,
+            tracking_met: self.last_met,
         };
         if let Some(tr) = truth {
             self.has_truth = true;
