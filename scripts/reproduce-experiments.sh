@@ -29,9 +29,16 @@ run() { # name plan [execute args...]   (seed: $SEED)
     local name=$1 plan=$2
     shift 2
     echo "== $name: padgrip execute $plan --seed $SEED $*" >&2
-    # A run that loses the box exits 1 but still writes its metrics.
+    rm -f "$RUNS/$name.json" "$RUNS/$name.csv"
+    # A run that loses the box exits 1 but still writes its metrics; exit 2
+    # (bad input) stops the script.
+    local rc=0
     "$PADGRIP" execute "$plan" --seed "$SEED" -q \
-        --metrics "$RUNS/$name.json" --samples "$RUNS/$name.csv" "$@" >/dev/null || true
+        --metrics "$RUNS/$name.json" --samples "$RUNS/$name.csv" "$@" >/dev/null || rc=$?
+    if [[ $rc -ne 0 && $rc -ne 1 ]]; then
+        echo "padgrip execute failed (exit $rc) for $name" >&2
+        exit "$rc"
+    fi
 }
 
 run exp1_hybrid plans/exp1_horizontal.plan.json --plot "$OUT/exp1_hybrid.png" --title "Exp. 1 hybrid"

@@ -138,17 +138,28 @@ fn the_force_ceiling_opens_and_stops() {
     // A load spike on both pads (≈ 27 N each) from t = 4 s, while tracking.
     let (o, t) = run(Settings::default(), f64::INFINITY, f64::INFINITY, 4.0);
     stopped(&o, &t, "ceiling");
-    let last = o.samples.last().unwrap();
-    assert!(last.force.iter().any(|f| *f > 15.0), "{:?}", last.force);
+    // The trip: the first period whose readings exceed 15 N, one or two
+    // periods after the spike starts (the median filter needs 2 samples).
+    let trip = o
+        .samples
+        .iter()
+        .find(|s| s.force.iter().any(|f| *f > 15.0))
+        .unwrap();
     assert!(
-        last.t > 4.0 && last.t < 4.0 + 3.0 / 85.0 + 1e-9,
+        trip.t > 4.0 && trip.t < 4.0 + 3.0 / 85.0 + 1e-9,
         "{}",
-        last.t
+        trip.t
     );
-    // The last command opens the pads: the offset moved back by the
-    // approach gap, so the commands before and after differ.
-    let n = o.commands.len();
-    assert_ne!(o.commands[n - 1], o.commands[n - 2]);
+    let e = o.error.as_deref().unwrap();
+    assert!(e.contains("opened by 10 mm"), "{e}");
+    // The pads really opened: the true contact force of both pads is gone
+    // by the end (ground truth, not the spiked readings).
+    let end = t.inner.truth().unwrap();
+    assert!(
+        end.normal_force.iter().all(|f| *f < 0.05),
+        "{:?}",
+        end.normal_force
+    );
 }
 
 #[test]

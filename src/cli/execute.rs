@@ -251,8 +251,70 @@ pub fn samples_csv(o: &Outcome) -> String {
 }
 
 fn write_file(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| CliError::job(format!("{}: {e}", dir.display())))?;
+    }
     crate::io::write_atomic(path, bytes)
         .map_err(|e| CliError::job(format!("{}: {e}", path.display())))
+}
+
+/// The target and the calibration the run reads its pads with.
+fn build_target(
+    a: &Args,
+    robot: &Arc<Robot>,
+    plan: &Plan,
+    scene: &SceneParams,
+    support: Support,
+    rate: f64,
+) -> Result<(Box<dyn Target>, Calibration), CliError> {
+    let sim_calibration = |scene: &SceneParams| -> Result<Calibration, CliError> {
+        match &a.calibration {
+            Some(p) if a.target == TargetKind::Sim => Calibration::load(p).map_err(CliError::input),
+            _ => bench_calibration(robot, scene).map_err(CliError::job),
+        }
+    };
+    let sim = |scene: SceneParams| {
+        SimTarget::new(
+            robot.clone(),
+            scene,
+            plan.nodes[0].box_.to_isometry(),
+            support,
+        )
+    };
+    Ok(match a.target {
+        TargetKind::Sim => (Box::new(sim(scene.clone())), sim_calibration(scene)?),
+        TargetKind::Nao if a.dry_run => (
+            Box::new(Printing {
+                inner: sim(scene.clone()),
+                seq: 0,
+                speed_fraction: NaoConfig::new("localhost").speed_fraction,
+            }),
+            sim_calibration(scene)?,
+        ),
+        TargetKind::Nao => {
+            let addr = a.robot.as_deref().expect("checked");
+            let cal_path = a.calibration.as_ref().expect("checked");
+            let calibration = Calibration::load(cal_path).map_err(CliError::input)?;
+            let pads: Box<dyn PadSource> = match (&a.pads, &a.pads_replay) {
+                (Some(port), _) => Box::new(SerialPads::open(port, a.baud).map_err(CliError::job)?),
+                (None, Some(file)) => {
+                    let bytes = std::fs::read(file)
+                        .map_err(|e| CliError::input(format!("{}: {e}", file.display())))?;
+                    Box::new(ReplayPads::from_wire(&bytes, rate).map_err(CliError::input)?)
+                }
+                (None, None) => unreachable!("checked"),
+            };
+            let t =
+                NaoTarget::connect(NaoConfig::new(addr), &plan.joints, pads).map_err(
+                    |e| match e {
+                        TargetError::Refused(m) => CliError::input(m),
+                        other => CliError::job(format!("nao target: {other}")),
+                    },
+                )?;
+            (Box::new(t), calibration)
+        }
+    })
 }
 
 pub fn run(a: Args) -> Result<(), CliError> {
@@ -313,71 +375,29 @@ pub fn run(a: Args) -> Result<(), CliError> {
         SupportArg::Auto if box_lift(&plan) >= 0.01 => Support::Table,
         SupportArg::Auto => Support::Release,
     };
-    let mut log = match &a.log {
-        Some(p) => Some(RunLog::create(p).map_err(CliError::input)?),
-        None => None,
-    };
-    let sim_calibration = |scene: &SceneParams| -> Result<Calibration, CliError> {
-        match &a.calibration {
-            Some(p) if a.target == TargetKind::Sim => Calibration::load(p).map_err(CliError::input),
-            _ => bench_calibration(&robot, scene).map_err(CliError::job),
+    // Input checks of the NAO target's options (before any file is made).
+    if a.target == TargetKind::Nao && !a.dry_run {
+        if a.robot.is_none() {
+            return Err(CliError::input(
+                "--target nao needs --robot HOST[:PORT] (the bridge)",
+            ));
         }
-    };
-    let sim = |scene: SceneParams| {
-        SimTarget::new(
-            robot.clone(),
-            scene,
-            plan.nodes[0].box_.to_isometry(),
-            support,
-        )
-    };
-    let (mut target, calibration): (Box<dyn Target>, Calibration) = match a.target {
-        TargetKind::Sim => (Box::new(sim(scene.clone())), sim_calibration(&scene)?),
-        TargetKind::Nao if a.dry_run => (
-            Box::new(Printing {
-                inner: sim(scene.clone()),
-                seq: 0,
-                speed_fraction: NaoConfig::new("localhost").speed_fraction,
-            }),
-            sim_calibration(&scene)?,
-        ),
-        TargetKind::Nao => {
-            let addr = a.robot.as_deref().ok_or_else(|| {
-                CliError::input("--target nao needs --robot HOST[:PORT] (the bridge)")
-            })?;
-            let cal_path = a.calibration.as_ref().ok_or_else(|| {
-                CliError::input("--target nao needs --calibration FILE (padgrip calibrate)")
-            })?;
-            let calibration = Calibration::load(cal_path).map_err(CliError::input)?;
-            let pads: Box<dyn PadSource> = match (&a.pads, &a.pads_replay) {
-                (Some(port), _) => Box::new(SerialPads::open(port, a.baud).map_err(CliError::job)?),
-                (None, Some(file)) => {
-                    let bytes = std::fs::read(file)
-                        .map_err(|e| CliError::input(format!("{}: {e}", file.display())))?;
-                    Box::new(ReplayPads::from_wire(&bytes, settings.rate).map_err(CliError::input)?)
-                }
-                (None, None) => {
-                    return Err(CliError::input(
-                        "--target nao needs --pads PORT (or --pads-replay FILE)",
-                    ));
-                }
-            };
-            match NaoTarget::connect(NaoConfig::new(addr), &plan.joints, pads) {
-                Ok(t) => (Box::new(t), calibration),
-                Err(e) => {
-                    let err = match e {
-                        TargetError::Refused(m) => CliError::input(m),
-                        other => CliError::job(format!("nao target: {other}")),
-                    };
-                    if let Some(mut l) = log.take() {
-                        l.event(0.0, "error", &err.message);
-                        let _ = l.finish(None);
-                    }
-                    return Err(err);
-                }
-            }
+        if a.calibration.is_none() {
+            return Err(CliError::input(
+                "--target nao needs --calibration FILE (padgrip calibrate)",
+            ));
         }
-    };
+        if a.pads.is_none() && a.pads_replay.is_none() {
+            return Err(CliError::input(
+                "--target nao needs --pads PORT (or --pads-replay FILE)",
+            ));
+        }
+    }
+    if a.dry_run && a.calibration.is_some() && !a.quiet {
+        eprintln!(
+            "note: --dry-run uses the simulated pads' own bench calibration, not --calibration"
+        );
+    }
     let interrupt = Arc::new(AtomicBool::new(false));
     {
         let flag = interrupt.clone();
@@ -385,6 +405,23 @@ pub fn run(a: Args) -> Result<(), CliError> {
         // in one process); the first one keeps working.
         let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
     }
+    // From here on the log exists: every failure is written into it and it
+    // is closed before returning.
+    let mut log = match &a.log {
+        Some(p) => Some(RunLog::create(p).map_err(CliError::input)?),
+        None => None,
+    };
+    let built = build_target(&a, &robot, &plan, &scene, support, settings.rate);
+    let (mut target, calibration) = match built {
+        Ok(t) => t,
+        Err(err) => {
+            if let Some(mut l) = log.take() {
+                l.event(0.0, "error", &err.message);
+                let _ = l.finish(None);
+            }
+            return Err(err);
+        }
+    };
     let tty = std::io::stderr().is_terminal() && !a.quiet && !a.dry_run;
     let mut last_draw = std::time::Instant::now();
     let mut progress = |p: &Progress| {
@@ -422,15 +459,12 @@ pub fn run(a: Args) -> Result<(), CliError> {
     let outcome = match result {
         Ok(o) => o,
         Err(e) => {
-            if let Some(l) = log.take() {
+            if let Some(mut l) = log.take() {
+                l.event(0.0, "error", &e.to_string());
                 let _ = l.finish(None);
             }
             return Err(match e {
                 ExecError::Input(m) => CliError::input(m),
-                ExecError::Target {
-                    source: TargetError::Refused(m),
-                    ..
-                } => CliError::input(m),
                 other => CliError::job(other),
             });
         }

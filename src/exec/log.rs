@@ -109,9 +109,8 @@ impl RunLog {
             Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
             _ => PathBuf::from("."),
         };
-        if !dir.is_dir() {
-            return Err(err(format!("directory {} does not exist", dir.display())));
-        }
+        std::fs::create_dir_all(&dir)
+            .map_err(|e| err(format!("directory {}: {e}", dir.display())))?;
         let name = path
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())

@@ -96,6 +96,8 @@ pub struct Settings {
     /// Per-pad force ceiling, N [15]: above it the executor opens the pads
     /// by `approach_gap` and stops.
     pub force_ceiling: f64,
+    /// Longest time spent opening after a ceiling trip, s [0.3].
+    pub retreat_time: f64,
     /// Pad-data watchdog: stop when a pad has sent nothing for this many
     /// control periods [3].
     pub watchdog_periods: u32,
@@ -130,6 +132,7 @@ impl Default for Settings {
             squeeze_timeout: 10.0,
             hold_time: 0.5,
             force_ceiling: 15.0,
+            retreat_time: 0.3,
             watchdog_periods: 3,
             speed_fraction: 1.0,
             reach_speed: 0.3,
@@ -146,9 +149,10 @@ impl Settings {
         if !(pos(self.rate) && self.rate <= 1000.0) {
             return Err(format!("rate must be in (0, 1000] Hz, got {}", self.rate));
         }
-        if !(self.approach_gap.is_finite() && (0.0..=0.05).contains(&self.approach_gap)) {
+        if !(self.approach_gap.is_finite() && self.approach_gap > 0.0 && self.approach_gap <= 0.05)
+        {
             return Err(format!(
-                "approach_gap must be in [0, 0.05] m, got {}",
+                "approach_gap must be in (0, 0.05] m, got {}",
                 self.approach_gap
             ));
         }
@@ -171,6 +175,7 @@ impl Settings {
             ("settle_time", self.settle_time),
             ("squeeze_timeout", self.squeeze_timeout),
             ("force_ceiling", self.force_ceiling),
+            ("retreat_time", self.retreat_time),
             ("speed_fraction", self.speed_fraction),
             ("reach_speed", self.reach_speed),
             ("drop_distance", self.drop_distance),
@@ -325,7 +330,9 @@ pub fn check_plan(plan: &Plan, robot: &Robot, target_joints: &[String]) -> Resul
 }
 
 /// Check that the force references the run will track stay below 80 % of
-/// the force ceiling (the margin the force loop's overshoot needs).
+/// the force ceiling (the margin the force loop's overshoot needs) and
+/// above the approach reference f_d1 (the two-level reference needs
+/// f_d1 < f_d2).
 pub fn check_forces(plan: &Plan, settings: &Settings) -> Result<(), ExecError> {
     let limit = 0.8 * settings.force_ceiling;
     let refs: Vec<(String, f64)> = match settings.force_override {
@@ -344,6 +351,12 @@ pub fn check_forces(plan: &Plan, settings: &Settings) -> Result<(), ExecError> {
             return Err(ExecError::Input(format!(
                 "{what} {f:.2} N is above 80 % of the force ceiling {:.2} N (raise --force-ceiling)",
                 settings.force_ceiling
+            )));
+        }
+        if f <= settings.force.f_d1 {
+            return Err(ExecError::Input(format!(
+                "{what} {f:.2} N is not above the approach reference f_d1 = {:.2} N",
+                settings.force.f_d1
             )));
         }
     }
@@ -852,6 +865,62 @@ impl<'a> Run<'a> {
         Ok(())
     }
 
+    /// After a force-ceiling trip: open both pads by the approach gap along
+    /// their normals at the plan node of the last command, sending the
+    /// (speed-clamped) opening command each period until the arms are
+    /// there (0.01 rad, above the servos' backlash) or `retreat_time` has
+    /// passed. Says what happened.
+    fn retreat(&mut self, target: &mut dyn Target, log: &mut Option<&mut RunLog>) -> String {
+        self.offset += self.s.approach_gap;
+        let node = self.last_node.clone();
+        if self.solve(&node).is_err() {
+            return "stopped (no opening command: tracking QP failed)".into();
+        }
+        let open = self.q_buf.clone();
+        let periods = (self.s.retreat_time * self.s.rate).ceil() as usize;
+        for k in 1..=periods {
+            let mut q = open.clone();
+            self.clamp(&mut q);
+            if target.command(&q).is_err() {
+                return "stopped (the opening command failed)".into();
+            }
+            self.last_cmd.copy_from_slice(&q);
+            self.commands.push(q.clone());
+            let obs = match target.tick(self.dt) {
+                Ok(o) => o,
+                Err(e) => return format!("stopped while opening ({e})"),
+            };
+            self.t = obs.t;
+            let pads = self.read_pads(&obs, true);
+            let truth = target.truth();
+            let readings = [self.pads[0].reading, self.pads[1].reading];
+            let sample = self.metrics.sample(
+                obs.t,
+                Phase::Hold,
+                self.force.latched(),
+                &readings,
+                self.force.desired(),
+                truth.as_ref(),
+                None,
+            );
+            if let Some(l) = log.as_deref_mut() {
+                l.period(&obs, &q, &sample, truth.as_ref(), &self.plan.joints);
+            }
+            self.samples.push(sample);
+            if let Err(e) = pads {
+                return format!("stopped while opening ({e})");
+            }
+            let reached = obs.q.iter().zip(&open).all(|(a, b)| (a - b).abs() <= 0.01);
+            if reached {
+                return format!(
+                    "opened by {:.0} mm in {k} periods and stopped",
+                    self.s.approach_gap * 1e3
+                );
+            }
+        }
+        format!("opening for {:.2} s, then stopped", self.s.retreat_time)
+    }
+
     /// Send `q`, wait a period, read and check; log and record.
     #[allow(clippy::too_many_arguments)]
     fn send(
@@ -902,18 +971,11 @@ impl<'a> Run<'a> {
         for side in Side::BOTH {
             let f = readings[side.index()].force;
             if f > self.s.force_ceiling {
-                self.offset += self.s.approach_gap;
-                let node = self.last_node.clone();
-                if self.solve(&node).is_ok() {
-                    let mut open = self.q_buf.clone();
-                    self.clamp(&mut open);
-                    let _ = target.command(&open);
-                    self.commands.push(open);
-                }
+                let opened = self.retreat(target, log);
                 return Err(Self::target_err(
                     target,
                     TargetError::Safety(format!(
-                        "{} pad force {f:.2} N above the ceiling {:.2} N: opened and stopped",
+                        "{} pad force {f:.2} N above the ceiling {:.2} N: {opened}",
                         side.name(),
                         self.s.force_ceiling
                     )),

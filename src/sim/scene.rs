@@ -12,9 +12,11 @@
 //! **Integrator**: linearly implicit (Rosenbrock–) Euler at a fixed step:
 //! `(M − h D − h² K) u⁺ = M u + h f − h D u`, `x⁺ = x ⊕ h u⁺`, with `f` the
 //! generalised forces at the step's start and `K = ∂f/∂x`, `D = ∂f/∂u`
-//! the linearisation of the contacts (from the pressure field's moments,
-//! exact for the normal pressure and for friction below the regularisation
-//! velocity), the support points and the servos. The rubber contact is
+//! the linearisation of the contacts (from the pressure field's moments:
+//! the normal pressure's stiffness, and friction's dependence on the slip
+//! velocity, exact below the regularisation velocity; friction's dependence
+//! on the penetration is left out of `K`), the support points and the
+//! servos. The rubber contact is
 //! very stiff (≈ 3·10⁶ N/m for a flat pad) against a 100 g box, so an
 //! explicit step would need ≈ 1 µs; the implicit step is stable at 1 ms and
 //! damps the contact's own (kHz) vibration, which the quasi-static
