@@ -498,12 +498,16 @@ pub fn run(a: Args) -> Result<(), CliError> {
         print!("{json}");
     }
     if !a.quiet {
-        eprintln!(
-            "{:.1} s simulated in {:.2} s wall ({:.0}× real time)",
-            outcome.metrics.duration,
-            wall.elapsed().as_secs_f64(),
-            outcome.metrics.duration / wall.elapsed().as_secs_f64().max(1e-9)
-        );
+        let wall = wall.elapsed().as_secs_f64();
+        if a.target == TargetKind::Sim || a.dry_run {
+            eprintln!(
+                "{:.1} s simulated in {wall:.2} s wall ({:.0}× real time)",
+                outcome.metrics.duration,
+                outcome.metrics.duration / wall.max(1e-9)
+            );
+        } else {
+            eprintln!("ran {:.1} s on the robot", outcome.metrics.duration);
+        }
     }
     match outcome.error {
         Some(e) => Err(CliError::job(e)),
