@@ -1,7 +1,7 @@
 //! The executor on the NAO target, end to end, without a robot: an
 //! in-process fake bridge (a TCP server on 127.0.0.1 in a thread that
-//! records every request line and plays back joint states) stands in for
-//! `scripts/nao_bridge.py`.
+//! records every request line and plays back joint states,
+//! `support/fake_bridge.rs`) stands in for `scripts/nao_bridge.py`.
 //!
 //! - The must-show of the robot issue: given the same pad readings, exp1's
 //!   plan executed through `NaoTarget` and the bridge protocol sends exactly
@@ -14,19 +14,18 @@
 //! - `--dry-run` prints one protocol `command` line per control period and
 //!   never connects.
 
-use std::io::{BufRead, BufReader, ErrorKind, Write};
-use std::net::{TcpListener, TcpStream};
+use std::io::ErrorKind;
+use std::net::TcpListener;
 use std::path::PathBuf;
+use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
-use std::sync::{Arc, Mutex};
-use std::thread::JoinHandle;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use assert_cmd::Command;
 use padgrip::exec::sim_target::{SimTarget, Support, bench_calibration, scene_params};
 use padgrip::exec::target::{Observation, PadSample, Target, TargetError, Truth};
 use padgrip::exec::{self, Outcome, Settings};
-use padgrip::nao::protocol::{self, Reply, Request};
+use padgrip::nao::protocol::{self, Request};
 use padgrip::nao::{NaoConfig, NaoTarget, ReplayPads};
 use padgrip::pad::Side;
 use padgrip::plan::file::Plan;
@@ -36,6 +35,10 @@ use padgrip::sensing::wire::{Frame, encode};
 use padgrip::sim::scene::SceneParams;
 
 use serde_json::Value;
+
+#[path = "support/fake_bridge.rs"]
+mod fake_bridge;
+use fake_bridge::{Fake, Fault, decode, kinds, spawn};
 
 const PLAN: &str = "plans/exp1_horizontal.plan.json";
 /// The CLI's simulator seed (its default) and so its bench calibration.
@@ -81,18 +84,23 @@ fn sim_run(s: &Setup) -> (Outcome, Recording<SimTarget>) {
         begin: None,
         ticks: Vec::new(),
     };
-    let o = exec::execute(
+    let o = execute(s, &mut rec);
+    (o, rec)
+}
+
+/// exp1 on `target` with the default settings, no log, no interrupt.
+fn execute(s: &Setup, target: &mut dyn Target) -> Outcome {
+    exec::execute(
         &s.robot,
         &s.plan,
         &s.cal,
         &Settings::default(),
-        &mut rec,
+        target,
         None,
         &mut |_| {},
         &AtomicBool::new(false),
     )
-    .unwrap();
-    (o, rec)
+    .unwrap()
 }
 
 /// Forwards to a target and records every observation it reports.
@@ -141,151 +149,6 @@ fn batch(o: &Observation) -> Vec<(Side, PadSample)> {
         .into_iter()
         .flat_map(|side| o.pads[side.index()].iter().map(move |s| (side, *s)))
         .collect()
-}
-
-// ---------------------------------------------------------------- fake bridge
-
-/// How the fake misbehaves.
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum Fault {
-    None,
-    /// Close the connection right after receiving the n-th command.
-    CloseAfterCommand(usize),
-    /// Answer the k-th state request (1-based; begin's is the 1st) with a
-    /// non-JSON line.
-    GarbageAtState(usize),
-    /// Answer the k-th state request with the previous request's seq.
-    WrongSeqAtState(usize),
-    /// Stop answering state requests from the k-th on (still answers stop
-    /// and stiffness).
-    SilentFromState(usize),
-}
-
-struct Fake {
-    joints: Vec<String>,
-    limits: Option<Vec<[f64; 2]>>,
-    fault: Fault,
-    /// Played back in order by the state replies; after the end, the last
-    /// commanded q (or `rest` before any command).
-    states: Vec<Vec<f64>>,
-    rest: Vec<f64>,
-}
-
-struct Bridge {
-    addr: String,
-    lines: Arc<Mutex<Vec<String>>>,
-    handle: Option<JoinHandle<()>>,
-}
-
-impl Bridge {
-    /// All lines received, once the client has disconnected.
-    fn finish(mut self) -> Vec<String> {
-        self.handle.take().unwrap().join().unwrap();
-        self.lines.lock().unwrap().clone()
-    }
-}
-
-fn send(w: &mut TcpStream, r: &Reply) {
-    let _ = w.write_all(protocol::encode_reply(r).unwrap().as_bytes());
-}
-
-fn spawn(fake: Fake) -> Bridge {
-    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
-    let addr = listener.local_addr().unwrap().to_string();
-    let lines = Arc::new(Mutex::new(Vec::new()));
-    let rec = lines.clone();
-    let handle = std::thread::spawn(move || {
-        // A client that never connects (a CLI that failed first) must not
-        // hang the test: give up after 30 s.
-        listener.set_nonblocking(true).unwrap();
-        let deadline = Instant::now() + Duration::from_secs(30);
-        let stream = loop {
-            match listener.accept() {
-                Ok((s, _)) => break s,
-                Err(e) if e.kind() == ErrorKind::WouldBlock && Instant::now() < deadline => {
-                    std::thread::sleep(Duration::from_millis(2))
-                }
-                Err(_) => return,
-            }
-        };
-        stream.set_nonblocking(false).unwrap();
-        stream.set_nodelay(true).unwrap();
-        let mut w = stream.try_clone().unwrap();
-        let mut r = BufReader::new(stream);
-        let t0 = Instant::now();
-        let (mut states, mut commands) = (0usize, 0usize);
-        let mut last_q = fake.rest.clone();
-        loop {
-            let mut line = String::new();
-            match r.read_line(&mut line) {
-                Ok(0) | Err(_) => return,
-                Ok(_) => {}
-            }
-            rec.lock().unwrap().push(line.clone());
-            let req = protocol::decode_request(line.as_bytes()).expect("client sent a valid line");
-            match req {
-                Request::Hello { seq, .. } => send(
-                    &mut w,
-                    &Reply::Hello {
-                        seq,
-                        bridge: "fake".into(),
-                        naoqi: "fake".into(),
-                        joints: fake.joints.clone(),
-                        limits: fake.limits.clone(),
-                        heartbeat_timeout: 0.5,
-                    },
-                ),
-                Request::Stiffness { seq, on, joints } => {
-                    send(&mut w, &Reply::Stiffness { seq, on, joints })
-                }
-                Request::Command { q, .. } => {
-                    commands += 1;
-                    last_q = q;
-                    if fake.fault == Fault::CloseAfterCommand(commands) {
-                        // Dropping both halves closes the socket.
-                        return;
-                    }
-                }
-                Request::State { seq } => {
-                    states += 1;
-                    let q = fake
-                        .states
-                        .get(states - 1)
-                        .cloned()
-                        .unwrap_or(last_q.clone());
-                    let t = t0.elapsed().as_secs_f64();
-                    match fake.fault {
-                        Fault::GarbageAtState(k) if states == k => {
-                            let _ = w.write_all(b"\x00\x17garbage }{\n");
-                        }
-                        Fault::WrongSeqAtState(k) if states == k => {
-                            send(&mut w, &Reply::State { seq: seq - 1, t, q })
-                        }
-                        Fault::SilentFromState(k) if states >= k => {}
-                        _ => send(&mut w, &Reply::State { seq, t, q }),
-                    }
-                }
-                Request::Heartbeat { seq } => send(&mut w, &Reply::Heartbeat { seq }),
-                Request::Stop { seq } => send(&mut w, &Reply::Stop { seq }),
-            }
-        }
-    });
-    Bridge {
-        addr,
-        lines,
-        handle: Some(handle),
-    }
-}
-
-fn decode(lines: &[String]) -> Vec<Request> {
-    lines
-        .iter()
-        .map(|l| protocol::decode_request(l.as_bytes()).unwrap())
-        .collect()
-}
-
-fn kinds(reqs: &[Request]) -> Vec<&'static str> {
-    reqs.iter().map(Request::kind).collect()
 }
 
 fn commanded(reqs: &[Request]) -> Vec<Vec<f64>> {
@@ -346,11 +209,10 @@ fn exp1_through_the_bridge_sends_the_simulator_commands_bit_for_bit() {
     let mut states = vec![begin.q.clone()];
     states.extend(rec.ticks.iter().map(|o| o.q.clone()));
     let bridge = spawn(Fake {
-        joints: s.plan.joints.clone(),
         limits: Some(limits(&s.robot)),
-        fault: Fault::None,
         states: states.clone(),
         rest: begin.q.clone(),
+        ..Fake::new(&s.plan.joints)
     });
     let mut config = NaoConfig::new(&bridge.addr);
     // The run's timing is real (85 Hz), but a late reply on a loaded test
@@ -363,17 +225,7 @@ fn exp1_through_the_bridge_sends_the_simulator_commands_bit_for_bit() {
         Box::new(ReplayPads::per_poll(batches)),
     )
     .unwrap();
-    let nao_out = exec::execute(
-        &s.robot,
-        &s.plan,
-        &s.cal,
-        &Settings::default(),
-        &mut nao,
-        None,
-        &mut |_| {},
-        &AtomicBool::new(false),
-    )
-    .unwrap();
+    let nao_out = execute(&s, &mut nao);
     drop(nao);
     let reqs = decode(&bridge.finish());
     assert!(nao_out.error.is_none(), "{:?}", nao_out.error);
@@ -482,12 +334,10 @@ fn cli_run(s: &Setup, fake: Fake, pads: &[u8]) -> Run {
 
 fn fake_for(s: &Setup, fault: Fault) -> Fake {
     Fake {
-        joints: s.plan.joints.clone(),
         limits: Some(limits(&s.robot)),
-        fault,
-        states: Vec::new(),
         // The robot stands at the plan's first posture.
         rest: s.plan.nodes[0].q.clone(),
+        ..Fake::new(&s.plan.joints).fault(fault)
     }
 }
 

@@ -1,18 +1,20 @@
 //! `NaoTarget` against an in-process fake bridge (a TCP server on
-//! 127.0.0.1 in a thread) that records every request line and plays back
-//! joint states, plus the pad sources.
+//! 127.0.0.1 in a thread, `support/fake_bridge.rs`) that records every
+//! request line and plays back joint states, plus the pad sources.
 
 use std::io::{BufRead, BufReader, Write};
-use std::net::{TcpListener, TcpStream};
-use std::sync::{Arc, Mutex};
-use std::thread::JoinHandle;
+use std::net::TcpListener;
 use std::time::{Duration, Instant};
 
 use padgrip::exec::target::{PadSample, Target, TargetError};
-use padgrip::nao::protocol::{self, Reply, Request};
+use padgrip::nao::protocol::{self, Request};
 use padgrip::nao::{NaoConfig, NaoTarget, PadSource, ReplayPads, SerialPads};
 use padgrip::pad::Side;
 use padgrip::sensing::wire::{Frame, encode};
+
+#[path = "support/fake_bridge.rs"]
+mod fake_bridge;
+use fake_bridge::{Bridge, Fake, Fault, decode, kinds, spawn};
 
 const NAO_ARMS: [&str; 10] = [
     "LShoulderPitch",
@@ -31,177 +33,6 @@ fn names(n: &[&str]) -> Vec<String> {
     n.iter().map(|s| s.to_string()).collect()
 }
 
-/// How the fake misbehaves; `k` counts state requests from 1.
-#[derive(Debug, Clone, PartialEq)]
-enum Fault {
-    None,
-    /// Stop answering state requests from the k-th on (still answers stop
-    /// and stiffness).
-    SilentFromState(usize),
-    /// Close the connection on the k-th state request.
-    CloseAtState(usize),
-    /// Answer the k-th state request with a non-JSON line.
-    GarbageAtState(usize),
-    /// Answer the k-th state request with the previous request's seq.
-    WrongSeqAtState(usize),
-    /// Answer the k-th state request twice.
-    DuplicateAtState(usize),
-    /// Answer the k-th command with an error reply.
-    RejectCommand(usize),
-    /// Send this raw line as the hello reply.
-    RawHello(String),
-}
-
-struct Fake {
-    joints: Vec<String>,
-    limits: Option<Vec<[f64; 2]>>,
-    heartbeat_timeout: f64,
-    fault: Fault,
-    /// Played back in order by state replies; after the end, the last
-    /// commanded q (or zeros).
-    states: Vec<Vec<f64>>,
-}
-
-impl Fake {
-    fn new(joints: &[&str]) -> Self {
-        Self {
-            joints: names(joints),
-            limits: None,
-            heartbeat_timeout: 0.5,
-            fault: Fault::None,
-            states: Vec::new(),
-        }
-    }
-
-    fn fault(mut self, f: Fault) -> Self {
-        self.fault = f;
-        self
-    }
-}
-
-struct Bridge {
-    addr: String,
-    lines: Arc<Mutex<Vec<String>>>,
-    handle: Option<JoinHandle<()>>,
-}
-
-impl Bridge {
-    /// All lines received, once the client has disconnected.
-    fn finish(mut self) -> Vec<String> {
-        self.handle.take().unwrap().join().unwrap();
-        self.lines.lock().unwrap().clone()
-    }
-
-    fn lines_now(&self) -> Vec<String> {
-        self.lines.lock().unwrap().clone()
-    }
-}
-
-fn send(w: &mut TcpStream, r: &Reply) {
-    let _ = w.write_all(protocol::encode_reply(r).unwrap().as_bytes());
-}
-
-fn spawn(fake: Fake) -> Bridge {
-    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
-    let addr = listener.local_addr().unwrap().to_string();
-    let lines = Arc::new(Mutex::new(Vec::new()));
-    let rec = lines.clone();
-    let handle = std::thread::spawn(move || {
-        let (stream, _) = listener.accept().unwrap();
-        let mut w = stream.try_clone().unwrap();
-        let mut r = BufReader::new(stream);
-        let t0 = Instant::now();
-        let (mut states, mut commands) = (0usize, 0usize);
-        let mut last_q = vec![0.0; fake.joints.len()];
-        let mut prev_seq = 0u64;
-        loop {
-            let mut line = String::new();
-            match r.read_line(&mut line) {
-                Ok(0) | Err(_) => return,
-                Ok(_) => {}
-            }
-            rec.lock().unwrap().push(line.clone());
-            let req = protocol::decode_request(line.as_bytes()).expect("client sent a valid line");
-            assert!(req.seq() > prev_seq, "client seq not increasing: {line}");
-            prev_seq = req.seq();
-            match req {
-                Request::Hello { seq, .. } => {
-                    if let Fault::RawHello(raw) = &fake.fault {
-                        let _ = w.write_all(raw.as_bytes());
-                        continue;
-                    }
-                    send(
-                        &mut w,
-                        &Reply::Hello {
-                            seq,
-                            bridge: "fake".into(),
-                            naoqi: "fake".into(),
-                            joints: fake.joints.clone(),
-                            limits: fake.limits.clone(),
-                            heartbeat_timeout: fake.heartbeat_timeout,
-                        },
-                    );
-                }
-                Request::Stiffness { seq, on, joints } => {
-                    send(&mut w, &Reply::Stiffness { seq, on, joints })
-                }
-                Request::Command { seq, q, .. } => {
-                    commands += 1;
-                    if fake.fault == Fault::RejectCommand(commands) {
-                        send(
-                            &mut w,
-                            &Reply::Error {
-                                seq: Some(seq),
-                                code: "naoqi".into(),
-                                message: "setAngles failed".into(),
-                            },
-                        );
-                    }
-                    last_q = q;
-                }
-                Request::State { seq } => {
-                    states += 1;
-                    let q = fake
-                        .states
-                        .get(states - 1)
-                        .cloned()
-                        .unwrap_or(last_q.clone());
-                    let reply = Reply::State {
-                        seq,
-                        t: t0.elapsed().as_secs_f64(),
-                        q,
-                    };
-                    match &fake.fault {
-                        Fault::SilentFromState(k) if states >= *k => {}
-                        Fault::CloseAtState(k) if states == *k => return,
-                        Fault::GarbageAtState(k) if states == *k => {
-                            let _ = w.write_all(b"\x00\x17garbage }{\n");
-                        }
-                        Fault::WrongSeqAtState(k) if states == *k => {
-                            let Reply::State { t, q, .. } = reply else {
-                                unreachable!()
-                            };
-                            send(&mut w, &Reply::State { seq: seq - 1, t, q });
-                        }
-                        Fault::DuplicateAtState(k) if states == *k => {
-                            send(&mut w, &reply);
-                            send(&mut w, &reply);
-                        }
-                        _ => send(&mut w, &reply),
-                    }
-                }
-                Request::Heartbeat { seq } => send(&mut w, &Reply::Heartbeat { seq }),
-                Request::Stop { seq } => send(&mut w, &Reply::Stop { seq }),
-            }
-        }
-    });
-    Bridge {
-        addr,
-        lines,
-        handle: Some(handle),
-    }
-}
-
 fn config(addr: &str) -> NaoConfig {
     let mut c = NaoConfig::new(addr);
     c.handshake_timeout = Duration::from_millis(500);
@@ -212,16 +43,8 @@ fn no_pads() -> Box<dyn PadSource> {
     Box::new(ReplayPads::per_poll(Vec::new()))
 }
 
-fn types(lines: &[String]) -> Vec<String> {
-    lines
-        .iter()
-        .map(|l| {
-            protocol::decode_request(l.as_bytes())
-                .unwrap()
-                .kind()
-                .to_string()
-        })
-        .collect()
+fn types(lines: &[String]) -> Vec<&'static str> {
+    kinds(&decode(lines))
 }
 
 fn home() -> Vec<f64> {
@@ -323,9 +146,9 @@ fn commands_arrive_byte_identical_to_the_encoder_and_states_play_back() {
     t.halt(true).unwrap();
     drop(t);
     let lines = b.finish();
-    let kinds = types(&lines);
-    assert_eq!(&kinds[..3], ["hello", "stiffness", "state"]);
-    assert_eq!(&kinds[kinds.len() - 2..], ["stop", "stiffness"]);
+    let k = types(&lines);
+    assert_eq!(&k[..3], ["hello", "stiffness", "state"]);
+    assert_eq!(&k[k.len() - 2..], ["stop", "stiffness"]);
     let commands: Vec<&String> = lines
         .iter()
         .filter(|l| l.contains("\"type\":\"command\""))
@@ -340,9 +163,8 @@ fn commands_arrive_byte_identical_to_the_encoder_and_states_play_back() {
         );
     }
     // stiffness on first, off last
-    let stiff: Vec<Request> = lines
-        .iter()
-        .map(|l| protocol::decode_request(l.as_bytes()).unwrap())
+    let stiff: Vec<Request> = decode(&lines)
+        .into_iter()
         .filter(|r| r.kind() == "stiffness")
         .collect();
     assert!(
@@ -439,8 +261,8 @@ fn garbage_reply_is_a_protocol_error_and_the_connection_stays_usable_for_halt() 
     );
     t.halt(true).unwrap();
     drop(t);
-    let kinds = types(&b.finish());
-    assert_eq!(&kinds[kinds.len() - 2..], ["stop", "stiffness"]);
+    let k = types(&b.finish());
+    assert_eq!(&k[k.len() - 2..], ["stop", "stiffness"]);
 }
 
 #[test]
@@ -456,8 +278,7 @@ fn out_of_order_and_duplicated_replies_are_protocol_errors() {
     );
     t.halt(false).unwrap();
     drop(t);
-    let kinds = types(&b.finish());
-    assert_eq!(kinds.last().unwrap(), "stop");
+    assert_eq!(types(&b.finish()).last(), Some(&"stop"));
 
     let b = spawn(Fake::new(&NAO_ARMS).fault(Fault::DuplicateAtState(2)));
     let mut t = connect(&b);
@@ -510,8 +331,10 @@ fn misuse_is_refused_without_sending() {
     t.halt(true).unwrap();
     assert!(matches!(t.command(&home()), Err(TargetError::Safety(_))));
     drop(t);
-    let kinds = types(&b.finish());
-    assert_eq!(kinds, ["hello", "stiffness", "state", "stop", "stiffness"]);
+    assert_eq!(
+        types(&b.finish()),
+        ["hello", "stiffness", "state", "stop", "stiffness"]
+    );
 }
 
 #[test]
