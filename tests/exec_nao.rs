@@ -446,13 +446,27 @@ fn cli_force_above_the_ceiling_opens_and_stops() {
         &wire(200, hot, counts_for(&s.cal, Side::Right, 0.0)),
     );
     assert_eq!(r.code, Some(1), "{}", r.stderr);
-    let msg = format!("left pad force {f:.2} N above the ceiling 15.00 N: opened and stopped");
+    let msg = format!("left pad force {f:.2} N above the ceiling 15.00 N: opened by 10 mm in ");
     assert!(r.stderr.contains(&msg), "{msg} in {}", r.stderr);
     check_stopped(&r);
     let pads = check_log(&r, "ceiling");
-    // One period ran, then the opening command went out before the stop.
-    assert_eq!(pads.len(), 1);
-    assert_eq!(commanded(&r.reqs).len(), 2, "{:?}", kinds(&r.reqs));
+    // One period ran, then the opening command was sent each period (the
+    // fake robot follows it) until the arms were there, then the stop; one
+    // command per logged period.
+    let cmds = commanded(&r.reqs);
+    assert!(pads.len() >= 2, "{}", pads.len());
+    assert_eq!(cmds.len(), pads.len(), "{:?}", kinds(&r.reqs));
+    // The opening commands move the arms monotonically toward one target.
+    let last = cmds.last().unwrap();
+    let dist = |q: &Vec<f64>| {
+        q.iter()
+            .zip(last)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max)
+    };
+    for w in cmds[1..].windows(2) {
+        assert!(dist(&w[1]) <= dist(&w[0]) + 1e-12);
+    }
 }
 
 fn zero_pads(s: &Setup) -> Vec<u8> {
