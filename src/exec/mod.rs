@@ -865,6 +865,43 @@ impl<'a> Run<'a> {
         Ok(())
     }
 
+    /// Take in one period's observation: the pad readings (the watchdog's
+    /// verdict is returned, not raised, so the period is logged either
+    /// way), the metrics sample, the log.
+    #[allow(clippy::type_complexity)]
+    fn observe(
+        &mut self,
+        target: &dyn Target,
+        log: &mut Option<&mut RunLog>,
+        obs: &Observation,
+        q: &[f64],
+        phase: Phase,
+        box_node: Option<&Isometry3<f64>>,
+    ) -> (
+        Result<(), ExecError>,
+        [PadReading; 2],
+        Option<target::Truth>,
+    ) {
+        self.t = obs.t;
+        let pads = self.read_pads(obs, true);
+        let truth = target.truth();
+        let readings = [self.pads[0].reading, self.pads[1].reading];
+        let sample = self.metrics.sample(
+            obs.t,
+            phase,
+            self.force.latched(),
+            &readings,
+            self.force.desired(),
+            truth.as_ref(),
+            box_node,
+        );
+        if let Some(l) = log.as_deref_mut() {
+            l.period(obs, q, &sample, truth.as_ref(), &self.plan.joints);
+        }
+        self.samples.push(sample);
+        (pads, readings, truth)
+    }
+
     /// After a force-ceiling trip: open both pads by the approach gap along
     /// their normals at the plan node of the last command, sending the
     /// (speed-clamped) opening command each period until the arms are
@@ -890,23 +927,7 @@ impl<'a> Run<'a> {
                 Ok(o) => o,
                 Err(e) => return format!("stopped while opening ({e})"),
             };
-            self.t = obs.t;
-            let pads = self.read_pads(&obs, true);
-            let truth = target.truth();
-            let readings = [self.pads[0].reading, self.pads[1].reading];
-            let sample = self.metrics.sample(
-                obs.t,
-                Phase::Hold,
-                self.force.latched(),
-                &readings,
-                self.force.desired(),
-                truth.as_ref(),
-                None,
-            );
-            if let Some(l) = log.as_deref_mut() {
-                l.period(&obs, &q, &sample, truth.as_ref(), &self.plan.joints);
-            }
-            self.samples.push(sample);
+            let (pads, _, _) = self.observe(target, log, &obs, &q, Phase::Hold, None);
             if let Err(e) = pads {
                 return format!("stopped while opening ({e})");
             }
@@ -943,24 +964,7 @@ impl<'a> Run<'a> {
         let obs = target
             .tick(self.dt)
             .map_err(|e| Self::target_err(target, e))?;
-        self.t = obs.t;
-        // Log the period even when its pad data trips the watchdog.
-        let pads = self.read_pads(&obs, true);
-        let truth = target.truth();
-        let readings = [self.pads[0].reading, self.pads[1].reading];
-        let sample = self.metrics.sample(
-            obs.t,
-            phase,
-            self.force.latched(),
-            &readings,
-            self.force.desired(),
-            truth.as_ref(),
-            box_node,
-        );
-        if let Some(l) = log.as_deref_mut() {
-            l.period(&obs, q, &sample, truth.as_ref(), &self.plan.joints);
-        }
-        self.samples.push(sample);
+        let (pads, readings, truth) = self.observe(target, log, &obs, q, phase, box_node);
         prog.phase = phase;
         prog.t = obs.t;
         prog.f_mean = 0.5 * (readings[0].force + readings[1].force);
