@@ -300,25 +300,38 @@ struct Run {
     log: PathBuf,
 }
 
-/// `padgrip execute exp1 --target nao` against `fake` with the pads of
-/// `pads` (a wire recording replayed at 85 Hz) and the bench calibration.
-fn cli_run(s: &Setup, fake: Fake, pads: &[u8]) -> Run {
+/// The files of a CLI run in a fresh temp dir (calibration, pad replay,
+/// log path) and the `padgrip execute exp1 --target nao` command for a
+/// bridge at `addr`.
+fn cli_command(
+    s: &Setup,
+    pads: &[u8],
+    addr: &str,
+) -> (tempfile::TempDir, PathBuf, std::process::Command) {
     let dir = tempfile::tempdir().unwrap();
     let cal_path = dir.path().join("cal.json");
     std::fs::write(&cal_path, serde_json::to_string(&s.cal).unwrap()).unwrap();
     let pads_path = dir.path().join("pads.bin");
     std::fs::write(&pads_path, pads).unwrap();
     let log = dir.path().join("run.mcap");
-    let bridge = spawn(fake);
-    let out = padgrip()
-        .current_dir(root())
-        .args(["execute", PLAN, "--target", "nao", "--robot", &bridge.addr])
+    let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_padgrip"));
+    cmd.current_dir(root())
+        .args(["execute", PLAN, "--target", "nao", "--robot", addr])
         .arg("--calibration")
         .arg(&cal_path)
         .arg("--pads-replay")
         .arg(&pads_path)
         .arg("--log")
-        .arg(&log)
+        .arg(&log);
+    (dir, log, cmd)
+}
+
+/// `padgrip execute exp1 --target nao` against `fake` with the pads of
+/// `pads` (a wire recording replayed at 85 Hz) and the bench calibration.
+fn cli_run(s: &Setup, fake: Fake, pads: &[u8]) -> Run {
+    let bridge = spawn(fake);
+    let (dir, log, cmd) = cli_command(s, pads, &bridge.addr);
+    let out = Command::from_std(cmd)
         .timeout(Duration::from_secs(60))
         .output()
         .unwrap();
@@ -664,25 +677,16 @@ fn dry_run_prints_one_command_line_per_period_and_never_connects() {
 #[test]
 fn cli_ctrl_c_releases_stiffness_and_closes_the_log() {
     let s = setup();
-    let dir = tempfile::tempdir().unwrap();
-    let cal_path = dir.path().join("cal.json");
-    std::fs::write(&cal_path, serde_json::to_string(&s.cal).unwrap()).unwrap();
-    let pads_path = dir.path().join("pads.bin");
     // 10 s of unloaded pads: the squeeze never reaches contact, so only the
     // interrupt can end the run before its 10 s timeout.
     let zero = |side| counts_for(&s.cal, side, 0.0);
-    std::fs::write(&pads_path, wire(850, zero(Side::Left), zero(Side::Right))).unwrap();
-    let log = dir.path().join("run.mcap");
     let bridge = spawn(fake_for(&s, Fault::None));
-    let child = std::process::Command::new(env!("CARGO_BIN_EXE_padgrip"))
-        .current_dir(root())
-        .args(["execute", PLAN, "--target", "nao", "--robot", &bridge.addr])
-        .arg("--calibration")
-        .arg(&cal_path)
-        .arg("--pads-replay")
-        .arg(&pads_path)
-        .arg("--log")
-        .arg(&log)
+    let (dir, log, mut cmd) = cli_command(
+        &s,
+        &wire(850, zero(Side::Left), zero(Side::Right)),
+        &bridge.addr,
+    );
+    let child = cmd
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
         .spawn()
