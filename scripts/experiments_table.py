@@ -90,6 +90,23 @@ def main():
             lines.append(f"| {label} | {f} | {slip(h)} | {within(h)} | {slip(o)} | {within(o)} | {out} |")
     lines += [
         "",
+        "Mount-spring study: exp3 (vertical box), force-only, 10° misaligned; slip mm / deg and "
+        "the true CoP's mean distance (left pad) — the default spring is 0.5 N·m/rad:",
+        "",
+        "| spring (N·m/rad) | 2 N: slip | 2 N: true CoP (mm) | 3 N: slip | 3 N: true CoP (mm) |",
+        "|---|---|---|---|---|",
+    ]
+    for k in ["0.1", "0.2", "0.3", "0.5", "1.0"]:
+        cells = []
+        for f in [2, 3]:
+            m = load(runs, f"mount_k{k}_{f}N")
+            s = m.get("slip") or {}
+            tc = (m.get("true_cop_after_grasp") or [{}, {}])[0]
+            cells.append(f"{mm(s.get('translation_max_m'))} / {num(s.get('rotation_max_deg'), 2)} ({status(m)})")
+            cells.append(mm(tc.get("mean_m")))
+        lines.append(f"| {k} | " + " | ".join(cells) + " |")
+    lines += [
+        "",
         "Experiment 1 over five seeds (each seed draws other load-cell gains, offsets, "
         "mounting errors and CoP bias, and other noise; each run calibrates its own pads):",
         "",

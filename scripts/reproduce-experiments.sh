@@ -13,6 +13,8 @@
 #   squeeze sweep         exp3 and exp4, both controllers, constant squeeze
 #                         forces 2, 3, 4, 8 N, 10° misalignment
 #   seeds                 exp1 with seeds 1..5 (other load-cell errors)
+#   mount study           exp3 force-only at 2 and 3 N with the mount spring
+#                         at 0.1, 0.2, 0.3, 0.5 (default), 1.0 N·m/rad
 # Needs: cargo, python3 (standard library only, for the table).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -57,6 +59,12 @@ for e in 3 4; do
         for f in 2 3 4 8; do
             run "sweep_exp${e}_${c}_${f}N" "$plan" --controller "$c" --misalign-deg 10 --force "$f"
         done
+    done
+done
+for k in 0.1 0.2 0.3 0.5 1.0; do
+    for f in 2 3; do
+        run "mount_k${k}_${f}N" plans/exp3_lift_vertical.plan.json --controller force-only \
+            --misalign-deg 10 --force "$f" --mount-stiffness "$k"
     done
 done
 for seed in 1 2 3 4 5; do

@@ -90,6 +90,11 @@ pub struct Args {
     /// The box's support in the simulator.
     #[arg(long, value_enum, default_value_t = SupportArg::Auto)]
     pub support: SupportArg,
+    /// Simulator study: the pad mounts' spring stiffness, N·m/rad, instead
+    /// of the robot configuration's `pad.mount_stiffness` (0.5, an
+    /// estimate).
+    #[arg(long)]
+    pub mount_stiffness: Option<f64>,
     /// Pad calibration (`padgrip calibrate`); sim default: a bench
     /// calibration of the simulated pads from the synthetic session of the
     /// same seed.
@@ -365,7 +370,10 @@ pub fn run(a: Args) -> Result<(), CliError> {
     };
     settings.validate().map_err(CliError::input)?;
     exec::check_forces(&plan, &settings).map_err(CliError::input)?;
-    let scene = scene_params(&robot, &plan, a.seed);
+    let mut scene = scene_params(&robot, &plan, a.seed);
+    if let Some(k) = a.mount_stiffness {
+        scene.mount.stiffness = k;
+    }
     scene
         .validate(robot.dof())
         .map_err(|e| CliError::input(format!("simulator: {e}")))?;
