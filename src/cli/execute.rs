@@ -85,7 +85,7 @@ pub struct Args {
     #[arg(long, default_value = "exact", value_parser = parse_method)]
     pub ls_method: Method,
     /// Track this constant squeeze force, N, instead of the plan's references.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub force: Option<f64>,
     /// The box's support in the simulator.
     #[arg(long, value_enum, default_value_t = SupportArg::Auto)]
@@ -93,7 +93,7 @@ pub struct Args {
     /// Simulator study: the pad mounts' spring stiffness, N·m/rad, instead
     /// of the robot configuration's `pad.mount_stiffness` (0.5, an
     /// estimate).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub mount_stiffness: Option<f64>,
     /// Pad calibration (`padgrip calibrate`); sim default: a bench
     /// calibration of the simulated pads from the synthetic session of the
@@ -372,6 +372,11 @@ pub fn run(a: Args) -> Result<(), CliError> {
     exec::check_forces(&plan, &settings).map_err(CliError::input)?;
     let mut scene = scene_params(&robot, &plan, a.seed);
     if let Some(k) = a.mount_stiffness {
+        if !(k.is_finite() && k > 0.0) {
+            return Err(CliError::input(format!(
+                "--mount-stiffness must be > 0 N·m/rad, got {k}"
+            )));
+        }
         scene.mount.stiffness = k;
     }
     scene
