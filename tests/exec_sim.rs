@@ -267,3 +267,28 @@ fn the_run_log_is_written_and_closed() {
     let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
     assert_eq!(left.len(), 1);
 }
+
+/// Bad options are refused before anything runs (exit 2, the cause named).
+#[test]
+fn bad_options_are_refused() {
+    let cases: [(&[&str], &str); 6] = [
+        (&["--force", "0.2"], "f_d1"),
+        (&["--force", "-1"], "f_d1"),
+        (&["--mount-stiffness", "-1"], "--mount-stiffness"),
+        (&["--force-ceiling", "3"], "ceiling"),
+        (&["--dry-run"], "--target nao"),
+        (&["--target", "nao"], "--robot"),
+    ];
+    for (args, needle) in cases {
+        let out = padgrip()
+            .current_dir(root())
+            .args(["execute", "-q", "plans/exp3_lift_vertical.plan.json"])
+            .args(args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(out.stdout.is_empty(), "{args:?}: nothing ran");
+    }
+}
