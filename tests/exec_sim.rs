@@ -292,3 +292,42 @@ fn bad_options_are_refused() {
         assert!(out.stdout.is_empty(), "{args:?}: nothing ran");
     }
 }
+
+/// `--plot` writes the three-panel figure (force, CoP, slip: 900 × 900 px)
+/// and `--samples` one CSV row per control period, the same count the
+/// metrics report for the tracked periods plus the squeeze.
+#[test]
+fn the_figure_and_the_samples_are_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("figs/run.png");
+    let csv = dir.path().join("run.csv");
+    let out = padgrip()
+        .current_dir(root())
+        .args([
+            "execute",
+            "-q",
+            "plans/exp3_lift_vertical.plan.json",
+            "--plot",
+        ])
+        .arg(&png)
+        .arg("--samples")
+        .arg(&csv)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    let img = tiny_skia::Pixmap::decode_png(&std::fs::read(&png).unwrap()).unwrap();
+    assert_eq!((img.width(), img.height()), (900, 900));
+    let m: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let rows: Vec<&str> = text.lines().skip(1).collect();
+    let tracked = rows
+        .iter()
+        .filter(|r| r.contains(",track,") || r.contains(",hold,"))
+        .count();
+    assert_eq!(
+        tracked as u64,
+        m["force_after_grasp"]["periods"].as_u64().unwrap()
+    );
+    assert!(rows.iter().any(|r| r.contains(",squeeze,")));
+    assert!(text.starts_with("t,phase,force_left,force_right,"));
+}
