@@ -13,13 +13,9 @@ fn main() {
     divan::main();
 }
 
-fn nao() -> Robot {
-    Robot::load(std::path::Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/robots/nao.yaml"
-    )))
-    .unwrap()
-}
+#[path = "../tests/support/repo.rs"]
+mod repo;
+use repo::nao;
 
 fn command(spin_deg: f64) -> [PadCommand; 2] {
     let spin = *Rotation3::from_axis_angle(&Vector3::z_axis(), spin_deg.to_radians()).matrix();

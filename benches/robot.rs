@@ -4,19 +4,15 @@
 
 use std::hint::black_box;
 
-use padgrip::robot::{Robot, Side};
+use padgrip::robot::Side;
 
 fn main() {
     divan::main();
 }
 
-fn nao() -> Robot {
-    Robot::load(std::path::Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/robots/nao.yaml"
-    )))
-    .unwrap()
-}
+#[path = "../tests/support/repo.rs"]
+mod repo;
+use repo::nao;
 
 #[divan::bench]
 fn fk_and_both_pad_jacobians(bencher: divan::Bencher) {

@@ -14,6 +14,9 @@ use padgrip::sim::BodyVelocity;
 use padgrip::sim::contact::{ContactModel, ContactParams, ContactResult, FacePlane};
 use padgrip::sim::mount::{Mount, MountParams};
 
+#[path = "../tests/support/repo.rs"]
+mod repo;
+
 fn main() {
     divan::main();
 }
@@ -150,12 +153,9 @@ fn mount_solve_warm(b: divan::Bencher) {
 fn full_scene() -> (padgrip::robot::Robot, padgrip::sim::scene::Scene) {
     use padgrip::control::tracking::{PadCommand, Settings, Tracker};
     use padgrip::exec::sim_target::scene_params;
-    use padgrip::plan::file::Plan;
-    use padgrip::robot::Robot;
     use padgrip::sim::scene::Scene;
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-    let robot = Robot::load(&root.join("robots/nao.yaml")).unwrap();
-    let plan = Plan::load(&root.join("plans/exp3_lift_vertical.plan.json")).unwrap();
+    let robot = repo::nao();
+    let plan = repo::plan("exp3_lift_vertical.plan.json");
     let params = scene_params(&robot, &plan, 1);
     let mut tr = Tracker::new(&robot, Settings::default()).unwrap();
     let mut q = Vec::new();

@@ -38,21 +38,21 @@ fn home_pads_face_each_other() {
     assert!(nl.dot(&nr) < -0.999);
 }
 
+/// Both pads squeezed 2 mm (Δs = −2 mm) and tilted 3° about the pad-frame
+/// axes `left`, `right`.
+fn squeeze_and_tilt(left: Vector2<f64>, right: Vector2<f64>) -> [PadCommand; 2] {
+    [left, right].map(|axis| PadCommand {
+        ds: -0.002,
+        rotation: tilt(axis, 3.0),
+    })
+}
+
 #[test]
 fn reachable_command_meets_the_priority_constraints() {
     // Squeeze 2 mm (Δs = −2 mm each pad) and tilt each pad 3°.
     let robot = nao();
     let mut tr = Tracker::new(&robot, Settings::default()).unwrap();
-    let cmd = [
-        PadCommand {
-            ds: -0.002,
-            rotation: tilt(Vector2::new(1.0, 0.0), 3.0),
-        },
-        PadCommand {
-            ds: -0.002,
-            rotation: tilt(Vector2::new(0.3, -1.0), 3.0),
-        },
-    ];
+    let cmd = squeeze_and_tilt(Vector2::new(1.0, 0.0), Vector2::new(0.3, -1.0));
     let mut q = Vec::new();
     let sol = tr.solve(&robot, &robot.home, &cmd, &mut q).unwrap();
     assert_eq!(sol.status, Status::Met, "{sol:?}");
@@ -184,21 +184,13 @@ fn bad_command_is_refused_naming_the_field() {
 #[test]
 fn joint_limit_is_kept_by_the_inequality_path() {
     // Put the joint the free solve moves most onto the bound it moves
-    // toward: the solve must keep q̃ inside the limits (Clarabel path) and
+    // toward: the solve must keep q̃ inside the limits (the active-set path,
+    // Clarabel as its fallback) and
     // still meet the hard rows if the remaining joints can, else report
     // least squares.
     let robot = nao();
     let mut tr = Tracker::new(&robot, Settings::default()).unwrap();
-    let cmd = [
-        PadCommand {
-            ds: -0.002,
-            rotation: tilt(Vector2::new(1.0, 0.0), 3.0),
-        },
-        PadCommand {
-            ds: -0.002,
-            rotation: tilt(Vector2::new(0.0, 1.0), 3.0),
-        },
-    ];
+    let cmd = squeeze_and_tilt(Vector2::new(1.0, 0.0), Vector2::new(0.0, 1.0));
     let mut free = Vec::new();
     tr.solve(&robot, &robot.home, &cmd, &mut free).unwrap();
     let (j, d) = free

@@ -3,19 +3,15 @@
 //! A wrapper target injects the fault (silent pads, Ctrl-C) or the settings
 //! make it (a low force ceiling).
 
-use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use padgrip::exec::sim_target::{SimTarget, Support, bench_calibration, scene_params};
+use padgrip::exec::sim_target::{SimTarget, Support};
 use padgrip::exec::target::{Observation, Target, TargetError, Truth};
 use padgrip::exec::{self, Outcome, Settings};
-use padgrip::plan::file::Plan;
-use padgrip::robot::Robot;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+#[path = "support/repo.rs"]
+mod repo;
 
 /// Forwards to the simulator; after `silence_after` s drops all pad
 /// samples; after `interrupt_after` s raises the interrupt flag; records
@@ -79,10 +75,12 @@ fn run(
     interrupt_after: f64,
     spike_after: f64,
 ) -> (Outcome, Faulty) {
-    let robot = Arc::new(Robot::load(&root().join("robots/nao.yaml")).unwrap());
-    let plan = Plan::load(&root().join("plans/exp3_lift_vertical.plan.json")).unwrap();
-    let scene = scene_params(&robot, &plan, 1);
-    let cal = bench_calibration(&robot, &scene).unwrap();
+    let repo::SimSetup {
+        robot,
+        plan,
+        scene,
+        calibration: cal,
+    } = repo::sim_setup("exp3_lift_vertical.plan.json", 1);
     let interrupt = Arc::new(AtomicBool::new(false));
     let mut target = Faulty {
         inner: SimTarget::new(

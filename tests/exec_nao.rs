@@ -17,22 +17,19 @@
 use std::io::ErrorKind;
 use std::net::TcpListener;
 use std::path::PathBuf;
-use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
 use assert_cmd::Command;
-use padgrip::exec::sim_target::{SimTarget, Support, bench_calibration, scene_params};
+use padgrip::exec::sim_target::{SimTarget, Support};
 use padgrip::exec::target::{Observation, PadSample, Target, TargetError, Truth};
 use padgrip::exec::{self, Outcome, Settings};
 use padgrip::nao::protocol::{self, Request};
 use padgrip::nao::{NaoConfig, NaoTarget, ReplayPads};
 use padgrip::pad::Side;
-use padgrip::plan::file::Plan;
 use padgrip::robot::Robot;
 use padgrip::sensing::reading::Calibration;
 use padgrip::sensing::wire::{Frame, encode};
-use padgrip::sim::scene::SceneParams;
 
 use serde_json::Value;
 
@@ -44,30 +41,14 @@ const PLAN: &str = "plans/exp1_horizontal.plan.json";
 /// The CLI's simulator seed (its default) and so its bench calibration.
 const SEED: u64 = 1;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-struct Setup {
-    robot: Arc<Robot>,
-    plan: Plan,
-    scene: SceneParams,
-    cal: Calibration,
-}
+#[path = "support/repo.rs"]
+mod repo;
+use repo::{SimSetup as Setup, root};
 
 /// exp1 on the default robot, with the scene and bench calibration the CLI
 /// builds for `--seed 1`.
 fn setup() -> Setup {
-    let robot = Arc::new(Robot::load(&root().join("robots/nao.yaml")).unwrap());
-    let plan = Plan::load(&root().join(PLAN)).unwrap();
-    let scene = scene_params(&robot, &plan, SEED);
-    let cal = bench_calibration(&robot, &scene).unwrap();
-    Setup {
-        robot,
-        plan,
-        scene,
-        cal,
-    }
+    repo::sim_setup(PLAN.trim_start_matches("plans/"), SEED)
 }
 
 /// A simulator run of exp1 (the box released once grasped, as the CLI's
@@ -93,7 +74,7 @@ fn execute(s: &Setup, target: &mut dyn Target) -> Outcome {
     exec::execute(
         &s.robot,
         &s.plan,
-        &s.cal,
+        &s.calibration,
         &Settings::default(),
         target,
         None,
@@ -310,7 +291,7 @@ fn cli_command(
 ) -> (tempfile::TempDir, PathBuf, std::process::Command) {
     let dir = tempfile::tempdir().unwrap();
     let cal_path = dir.path().join("cal.json");
-    std::fs::write(&cal_path, serde_json::to_string(&s.cal).unwrap()).unwrap();
+    std::fs::write(&cal_path, serde_json::to_string(&s.calibration).unwrap()).unwrap();
     let pads_path = dir.path().join("pads.bin");
     std::fs::write(&pads_path, pads).unwrap();
     let log = dir.path().join("run.mcap");
@@ -408,7 +389,7 @@ fn check_stopped(r: &Run) {
 fn cli_pad_data_silent_trips_the_watchdog() {
     let s = setup();
     const FRAMES: usize = 40;
-    let zero = |side| counts_for(&s.cal, side, 0.0);
+    let zero = |side| counts_for(&s.calibration, side, 0.0);
     let r = cli_run(
         &s,
         fake_for(&s, Fault::None),
@@ -450,13 +431,13 @@ fn cli_pad_data_silent_trips_the_watchdog() {
 #[test]
 fn cli_force_above_the_ceiling_opens_and_stops() {
     let s = setup();
-    let hot = counts_for(&s.cal, Side::Left, 20.0);
-    let f = s.cal.pad(Side::Left).reading_i32(&hot).force;
+    let hot = counts_for(&s.calibration, Side::Left, 20.0);
+    let f = s.calibration.pad(Side::Left).reading_i32(&hot).force;
     assert!((f - 20.0).abs() < 0.01 && f > 15.0, "{f}");
     let r = cli_run(
         &s,
         fake_for(&s, Fault::None),
-        &wire(200, hot, counts_for(&s.cal, Side::Right, 0.0)),
+        &wire(200, hot, counts_for(&s.calibration, Side::Right, 0.0)),
     );
     assert_eq!(r.code, Some(1), "{}", r.stderr);
     let msg = format!("left pad force {f:.2} N above the ceiling 15.00 N: opened by 10 mm in ");
@@ -485,8 +466,8 @@ fn cli_force_above_the_ceiling_opens_and_stops() {
 fn zero_pads(s: &Setup) -> Vec<u8> {
     wire(
         170,
-        counts_for(&s.cal, Side::Left, 0.0),
-        counts_for(&s.cal, Side::Right, 0.0),
+        counts_for(&s.calibration, Side::Left, 0.0),
+        counts_for(&s.calibration, Side::Right, 0.0),
     )
 }
 
@@ -679,7 +660,7 @@ fn cli_ctrl_c_releases_stiffness_and_closes_the_log() {
     let s = setup();
     // 10 s of unloaded pads: the squeeze never reaches contact, so only the
     // interrupt can end the run before its 10 s timeout.
-    let zero = |side| counts_for(&s.cal, side, 0.0);
+    let zero = |side| counts_for(&s.calibration, side, 0.0);
     let bridge = spawn(fake_for(&s, Fault::None));
     let (dir, log, mut cmd) = cli_command(
         &s,

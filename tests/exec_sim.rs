@@ -7,36 +7,29 @@
 //! docs/experiments.md.
 
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
 use assert_cmd::Command;
-use padgrip::exec::sim_target::{SimTarget, Support, bench_calibration, scene_params};
+use padgrip::exec::sim_target::{SimTarget, Support};
 use padgrip::exec::{self, Controller, Outcome, Settings};
-use padgrip::plan::file::Plan;
-use padgrip::robot::Robot;
-
 use serde_json::Value;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+#[path = "support/repo.rs"]
+mod repo;
+use repo::{root, sim_setup};
 
 fn run(plan: &str, settings: Settings, support: Support, seed: u64) -> Outcome {
-    let robot = Arc::new(Robot::load(&root().join("robots/nao.yaml")).unwrap());
-    let plan = Plan::load(&root().join("plans").join(plan)).unwrap();
-    let scene = scene_params(&robot, &plan, seed);
-    let cal = bench_calibration(&robot, &scene).unwrap();
+    let s = sim_setup(plan, seed);
     let mut target = SimTarget::new(
-        robot.clone(),
-        scene,
-        plan.nodes[0].box_.to_isometry(),
+        s.robot.clone(),
+        s.scene,
+        s.plan.nodes[0].box_.to_isometry(),
         support,
     );
     exec::execute(
-        &robot,
-        &plan,
-        &cal,
+        &s.robot,
+        &s.plan,
+        &s.calibration,
         &settings,
         &mut target,
         None,

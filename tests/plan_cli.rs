@@ -35,6 +35,23 @@ fn task_text(edit: impl Fn(String) -> String) -> String {
     edit(text)
 }
 
+/// `padgrip diff plans/NAME.plan.json OUTPUT` passes (exit 0, default
+/// tolerances).
+fn assert_diff_clean(name: &str, output: &Path) {
+    let d = padgrip()
+        .arg("diff")
+        .arg(root().join(format!("plans/{name}.plan.json")))
+        .arg(output)
+        .output()
+        .unwrap();
+    assert_eq!(
+        d.status.code(),
+        Some(0),
+        "{name}: {}",
+        String::from_utf8_lossy(&d.stdout)
+    );
+}
+
 struct Run {
     code: Option<i32>,
     stdout: String,
@@ -348,18 +365,7 @@ fn bundled_tasks_plan_and_match_the_committed_plans() {
         }
         // `.ci/run`'s check: the fresh plan equals the committed one within
         // padgrip diff's default tolerances.
-        let d = padgrip()
-            .arg("diff")
-            .arg(root().join(format!("plans/{name}.plan.json")))
-            .arg(&output)
-            .output()
-            .unwrap();
-        assert_eq!(
-            d.status.code(),
-            Some(0),
-            "{name}: {}",
-            String::from_utf8_lossy(&d.stdout)
-        );
+        assert_diff_clean(name, &output);
     }
 }
 
@@ -483,18 +489,7 @@ fn timings_go_to_the_run_section_which_diff_ignores() {
     // The committed plan has no `run` section.
     let committed = read_plan(&root().join("plans/exp3_lift_vertical.plan.json"));
     assert!(committed.get("run").is_none());
-    let d = padgrip()
-        .arg("diff")
-        .arg(root().join("plans/exp3_lift_vertical.plan.json"))
-        .arg(&output)
-        .output()
-        .unwrap();
-    assert_eq!(
-        d.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&d.stdout)
-    );
+    assert_diff_clean("exp3_lift_vertical", &output);
 }
 
 #[test]

@@ -2,8 +2,6 @@
 //! fall, the servo's droop, the load cells against the contact, and the
 //! dynamic mount against the quasi-static mount solver.
 
-use std::path::PathBuf;
-
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector2, Vector3};
 use padgrip::control::tracking::{PadCommand, Settings, Tracker};
 use padgrip::exec::sim_target::{bench_calibration, scene_params};
@@ -16,9 +14,8 @@ use padgrip::sim::mount::Mount;
 use padgrip::sim::scene::{Scene, SceneParams};
 use padgrip::sim::servo::ServoParams;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+#[path = "support/repo.rs"]
+mod repo;
 
 struct Setup {
     robot: Robot,
@@ -27,8 +24,8 @@ struct Setup {
 }
 
 fn setup(plan: &str) -> Setup {
-    let robot = Robot::load(&root().join("robots/nao.yaml")).unwrap();
-    let plan = Plan::load(&root().join("plans").join(plan)).unwrap();
+    let robot = repo::nao();
+    let plan = repo::plan(plan);
     let params = scene_params(&robot, &plan, 1);
     Setup {
         robot,
