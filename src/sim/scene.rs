@@ -321,6 +321,8 @@ pub struct Scene {
     support_force: f64,
     kbuf: DMatrix<f64>,
     dbuf: DMatrix<f64>,
+    abuf: DMatrix<f64>,
+    rhsbuf: DVector<f64>,
 }
 
 const NB: usize = 6;
@@ -421,6 +423,8 @@ impl Scene {
             support_force: 0.0,
             kbuf: DMatrix::zeros(NB + dof + 4, NB + dof + 4),
             dbuf: DMatrix::zeros(NB + dof + 4, NB + dof + 4),
+            abuf: DMatrix::zeros(NB + dof + 4, NB + dof + 4),
+            rhsbuf: DVector::zeros(NB + dof + 4),
         };
         scene.refresh(robot);
         Ok(scene)
@@ -743,34 +747,55 @@ impl Scene {
                 self.support_z = (z > start - 0.05).then_some(z);
             }
         }
-        // Solve (M − h D − h² K) u⁺ = M u + h f − h D u.
-        let mut a = -(&dmat * h) - &kmat * (h * h);
-        for k in 0..n {
-            a[(k, k)] += mass[k];
-        }
-        for r in 0..3 {
-            for c in 0..3 {
-                a[(3 + r, 3 + c)] += inertia_w[(r, c)];
+        // Solve (M − h D − h² K) u⁺ = M u + h f − h D u, in the scene's
+        // buffers (no allocation on this 1 kHz path but Cholesky's).
+        let fill = |a: &mut DMatrix<f64>| {
+            for r in 0..n {
+                for c in 0..n {
+                    a[(r, c)] = -h * dmat[(r, c)] - h * h * kmat[(r, c)];
+                }
+                a[(r, r)] += mass[r];
             }
+            for r in 0..3 {
+                for c in 0..3 {
+                    a[(3 + r, 3 + c)] += inertia_w[(r, c)];
+                }
+            }
+        };
+        let mut a = std::mem::take(&mut self.abuf);
+        if a.nrows() != n {
+            a = DMatrix::zeros(n, n);
         }
-        let mut mu = u.clone();
-        for k in 0..n {
-            mu[k] *= mass[k];
+        fill(&mut a);
+        let mut rhs = std::mem::take(&mut self.rhsbuf);
+        if rhs.len() != n {
+            // After a failed step the buffer was not handed back.
+            rhs = DVector::zeros(n);
         }
+        dmat.mul_to(&u, &mut rhs);
         let iw = inertia_w * self.angular_velocity;
-        for k in 0..3 {
-            mu[3 + k] += iw[k];
+        for k in 0..n {
+            let extra = if (3..6).contains(&k) { iw[k - 3] } else { 0.0 };
+            rhs[k] = mass[k] * u[k] + extra + h * f[k] - h * rhs[k];
         }
-        let rhs = mu + &f * h - (&dmat * &u) * h;
+        let un = match a.cholesky() {
+            Some(c) => {
+                c.solve_mut(&mut rhs);
+                self.abuf = c.unpack();
+                rhs
+            }
+            None => {
+                let mut a = DMatrix::zeros(n, n);
+                fill(&mut a);
+                self.abuf = a.clone();
+                a.lu().solve(&rhs).ok_or_else(|| SimError::Param {
+                    field: "state",
+                    reason: format!("singular step matrix at t = {:.4} s", self.t),
+                })?
+            }
+        };
         self.kbuf = kmat;
         self.dbuf = dmat;
-        let un = match a.clone().cholesky() {
-            Some(c) => c.solve(&rhs),
-            None => a.lu().solve(&rhs).ok_or_else(|| SimError::Param {
-                field: "state",
-                reason: format!("singular step matrix at t = {:.4} s", self.t),
-            })?,
-        };
         if un.iter().any(|v| !v.is_finite()) {
             return Err(SimError::Param {
                 field: "state",
@@ -790,6 +815,7 @@ impl Scene {
             self.tilt_rate[i] = Vector2::new(un[it + 2 * i], un[it + 2 * i + 1]);
             self.tilt[i] += self.tilt_rate[i] * h;
         }
+        self.rhsbuf = un;
         self.steps += 1;
         self.t = self.steps as f64 * h;
         // Load cells: a conversion every 1/sample_rate from the contact at
