@@ -24,6 +24,25 @@ pub fn quat_from_matrix(r: &Matrix3<f64>) -> UnitQuaternion<f64> {
     UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix(r))
 }
 
+/// Swing–twist decomposition of a rotation about the z axis: (twist angle
+/// about z in (−π, π], swing angle ≥ 0), rad; `q = swing · twist`.
+pub fn swing_twist_z(q: &UnitQuaternion<f64>) -> (f64, f64) {
+    let (w, z) = (q.w, q.k);
+    if w.hypot(z) < 1e-15 {
+        // A half turn about an in-plane axis: no twist defined.
+        return (0.0, std::f64::consts::PI);
+    }
+    let mut twist = 2.0 * z.atan2(w);
+    if twist > std::f64::consts::PI {
+        twist -= std::f64::consts::TAU;
+    } else if twist <= -std::f64::consts::PI {
+        twist += std::f64::consts::TAU;
+    }
+    let tq = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), twist);
+    let swing = (q * tq.inverse()).angle();
+    (twist, swing)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

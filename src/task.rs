@@ -228,6 +228,11 @@ pub struct ConstraintSpec {
     pub relative_translation: Option<[f64; 3]>,
     /// Override of the reference pad normals (normal mode; default: start).
     pub normals: Option<NormalsSpec>,
+    /// Largest twist of the right pad about its normal relative to the left
+    /// pad that a plan may ask for, degrees (default 1): the pads' mounts
+    /// tilt but do not spin, so the box turns on a pad face by that much.
+    /// Only `normal` mode plans twist; a larger value accepts it.
+    pub max_pad_twist_deg: f64,
 }
 
 /// Which closed-chain constraint set holds on every node (docs/planner.md).
@@ -262,6 +267,7 @@ impl Default for ConstraintSpec {
             midpoints: false,
             relative_translation: None,
             normals: None,
+            max_pad_twist_deg: 1.0,
         }
     }
 }
@@ -652,6 +658,13 @@ fn validate_constraints(c: &ConstraintSpec) -> Result<(), Invalid> {
             )
         },
     )?;
+    ensure((0.0..=180.0).contains(&c.max_pad_twist_deg), || {
+        invalid(
+            "constraints.max_pad_twist_deg",
+            "must be in [0, 180]".into(),
+            c.max_pad_twist_deg,
+        )
+    })?;
     if let Some(r) = &c.relative_translation {
         reach("constraints.relative_translation", r)?;
     }

@@ -132,8 +132,13 @@ fn print_summary(plan: &crate::plan::file::Plan, output: &Path, elapsed: std::ti
         plan.solver.cost,
         plan.solver.max_violation
     );
+    let twist = plan
+        .segments
+        .iter()
+        .filter_map(|s| s.pad_twist_deg)
+        .fold(0.0f64, f64::max);
     println!(
-        "  force reference {fmin:.3}..{fmax:.3} N ({}); between-node grasp violation up to {worst_between:.2e}; {closest}",
+        "  force reference {fmin:.3}..{fmax:.3} N ({}); between-node grasp violation up to {worst_between:.2e}; {closest}; pad twist up to {twist:.1}°",
         plan.force_method,
     );
 }

@@ -22,11 +22,12 @@
 //! about a rim contact 24 mm from the box frame's origin moves that origin)
 //! as if it were slip.
 
-use nalgebra::{Isometry3, UnitQuaternion, Vector2, Vector3};
+use nalgebra::{Isometry3, Vector2};
 use serde::Serialize;
 
 use super::{Controller, Phase};
 use crate::control::tracking::{Solution, Status};
+pub use crate::math::swing_twist_z;
 use crate::sensing::reading::PadReading;
 use crate::sim::Truth;
 
@@ -129,25 +130,6 @@ pub struct SlipStats {
     pub rocking_max_deg: f64,
     /// Left, right.
     pub pads: [PadSlip; 2],
-}
-
-/// Swing–twist decomposition of a rotation about the z axis: (twist angle
-/// about z in (−π, π], swing angle ≥ 0), rad; `q = swing · twist`.
-pub fn swing_twist_z(q: &UnitQuaternion<f64>) -> (f64, f64) {
-    let (w, z) = (q.w, q.k);
-    if w.hypot(z) < 1e-15 {
-        // A half turn about an in-plane axis: no twist defined.
-        return (0.0, std::f64::consts::PI);
-    }
-    let mut twist = 2.0 * z.atan2(w);
-    if twist > std::f64::consts::PI {
-        twist -= std::f64::consts::TAU;
-    } else if twist <= -std::f64::consts::PI {
-        twist += std::f64::consts::TAU;
-    }
-    let tq = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), twist);
-    let swing = (q * tq.inverse()).angle();
-    (twist, swing)
 }
 
 /// The slip figures of one pad at one instant against the grasp:

@@ -125,6 +125,13 @@ pub struct Segment {
     /// Smallest signed distance of the checked pairs over the segment, m
     /// (null when the task disables collision checking).
     pub min_distance: Option<f64>,
+    /// The right pad's rotation about its normal relative to the left pad,
+    /// since the grasp: the larger magnitude of the segment's two nodes,
+    /// deg (docs/planner.md#relative-pad-twist). Absent in plan files
+    /// written before the planner reported it (they still load and keep
+    /// their seal).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pad_twist_deg: Option<f64>,
 }
 
 /// Violation of one constraint family: the largest over all nodes.

@@ -7,3 +7,4 @@ pub mod file;
 pub mod mcap;
 pub mod planner;
 pub mod sqp;
+pub mod twist;

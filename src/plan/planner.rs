@@ -328,7 +328,7 @@ pub fn plan(
     progress(Event::Stage("exact collision and between-node checks"));
     let checker_setup = planner.leg_setup(start.q.clone(), trajectory.goal.clone());
     let mut checker = SegmentChecker::new(task, robot, checker_setup, &start);
-    let segments = (0..trajectory.nodes.len() - 1)
+    let mut segments = (0..trajectory.nodes.len() - 1)
         .map(|k| checker.check(k, &trajectory.nodes[k], &trajectory.nodes[k + 1]))
         .collect::<Result<Vec<_>, _>>()?;
     let times = time_segments(task, robot, &trajectory.nodes);
@@ -336,6 +336,8 @@ pub fn plan(
     watch.lap("checks and force references".into(), None);
 
     let nodes = plan_nodes(robot, &trajectory.nodes, &times, &start);
+    let twist_limit = task.constraints.max_pad_twist_deg;
+    super::twist::apply(&nodes, &mut segments, twist_limit).map_err(Error::Failed)?;
     let solver = SolverReport {
         status: Status::Converged,
         iterations: planner.iterations,
@@ -873,6 +875,8 @@ impl<'a> SegmentChecker<'a> {
             grasp_violation: worst_v,
             grasp_violation_family: worst_f,
             min_distance: min_d.is_finite().then_some(min_d),
+            // Filled from the nodes' pad poses by `twist::apply`.
+            pad_twist_deg: None,
         })
     }
 

@@ -40,6 +40,9 @@ constraints:
   collision: false
   rest_smoothing: false
   relative_translation: [0.0, 0.10, 0.0]
+  # The peer's NLP lets each pad spin about its normal: accept the ~20°
+  # relative twist it plans (docs/planner.md#relative-pad-twist).
+  max_pad_twist_deg: 180
   normals:
     left: [0.0, -1.0, 0.0]
     right: [0.0, 1.0, 0.0]

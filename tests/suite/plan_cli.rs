@@ -305,6 +305,67 @@ fn exact_mode_on_exp1_reports_the_miss() {
     assert!((miss - 40.0).abs() < 1.0, "miss {miss} mm");
 }
 
+/// The largest `pad_twist_deg` over a plan's segments.
+fn max_pad_twist(plan: &Value) -> f64 {
+    plan["segments"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["pad_twist_deg"].as_f64().unwrap())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn normal_mode_twist_beyond_the_limit_is_refused_with_node_and_angle() {
+    // exp1 in normal mode: the pads spin independently, their relative
+    // rotation about the normal reaches 19.1° (docs/planner.md), which the
+    // tilt-only mounts cannot follow. The default limit is 1°.
+    let text = exp1_text(|t| t.replace("mode: rigid", "mode: normal"));
+    let r = fails(
+        &text,
+        1,
+        &[
+            "constraints.max_pad_twist_deg",
+            "about its normal",
+            "at node",
+            "limit 1°",
+            "mode `rigid`",
+        ],
+    );
+    let deg: f64 = r
+        .stderr
+        .split("right pad by ")
+        .nth(1)
+        .and_then(|s| s.split('°').next())
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| panic!("no angle in: {}", r.stderr));
+    assert!((deg - 19.1).abs() < 0.5, "twist {deg}°");
+}
+
+#[test]
+fn an_accepted_twist_is_planned_and_reported_per_segment() {
+    let text = exp1_text(|t| t.replace("mode: rigid", "mode: normal\n  max_pad_twist_deg: 30"));
+    let r = plan_text(&text);
+    assert_eq!(r.code, Some(0), "stderr: {}", r.stderr);
+    let plan = read_plan(&r.output);
+    let twist = max_pad_twist(&plan);
+    assert!((twist - 19.1).abs() < 0.5, "largest pad twist {twist}°");
+    assert!(
+        r.stdout.contains(&format!("pad twist up to {twist:.1}°")),
+        "{}",
+        r.stdout
+    );
+    // The first segment starts at the grasp: no twist at node 1.
+    let first = plan["segments"][0]["pad_twist_deg"].as_f64().unwrap();
+    assert!(first < twist, "first segment {first}° vs largest {twist}°");
+}
+
+#[test]
+fn out_of_range_twist_limit_is_bad_input() {
+    let text = exp1_text(|t| t.replace("mode: rigid", "mode: normal\n  max_pad_twist_deg: -1"));
+    fails(&text, 2, &["constraints.max_pad_twist_deg", "[0, 180]"]);
+}
+
 // ------------------------------------------------------------ bundled tasks
 
 const BUNDLED: [&str; 4] = [
@@ -347,6 +408,13 @@ fn bundled_tasks_plan_and_match_the_committed_plans() {
         let nodes = p["nodes"].as_array().unwrap();
         let segments = p["segments"].as_array().unwrap();
         assert_eq!(segments.len(), nodes.len() - 1, "{name}");
+        // Rigid mode holds the pads' relative pose on every node (rows
+        // converged to 1e-8 rad): no relative twist.
+        assert!(
+            max_pad_twist(&p) < 1e-5,
+            "{name}: pad twist {}°",
+            max_pad_twist(&p)
+        );
         let initial = p["initial_force"].as_f64().unwrap();
         for (k, s) in segments.iter().enumerate() {
             // Every segment keeps the task's 10 mm collision margin, and its

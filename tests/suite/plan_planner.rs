@@ -150,3 +150,97 @@ fn forearms_driven_together_keep_the_margin_at_and_between_nodes() {
         "the margin should be active: {between}"
     );
 }
+
+// ------------------------------------------------------- relative pad twist
+
+mod pad_twist {
+    use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+    use padgrip::plan::file::{Node, Pose};
+    use padgrip::plan::twist;
+
+    const TOL: f64 = 1e-12;
+
+    fn node(left: UnitQuaternion<f64>, right: UnitQuaternion<f64>) -> Node {
+        let pose = |y: f64, r| {
+            Pose::from_isometry(&Isometry3::from_parts(Translation3::new(0.16, y, 0.0), r))
+        };
+        Node {
+            t: 0.0,
+            q: vec![],
+            left_pad: pose(0.05, left),
+            right_pad: pose(-0.05, right),
+            box_: pose(0.0, UnitQuaternion::identity()),
+        }
+    }
+
+    /// NAO's grasp: the left pad's normal (+z) along −y, the right's along +y.
+    fn grasp() -> (UnitQuaternion<f64>, UnitQuaternion<f64>) {
+        let l = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2);
+        let r = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), -std::f64::consts::FRAC_PI_2);
+        (l, r)
+    }
+
+    fn spin(q: UnitQuaternion<f64>, a: f64) -> UnitQuaternion<f64> {
+        q * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), a)
+    }
+
+    #[test]
+    fn a_rigid_motion_of_both_pads_has_no_twist() {
+        let (l, r) = grasp();
+        let g = UnitQuaternion::from_euler_angles(0.3, -0.2, 0.7);
+        let (tw, sw) = twist::relative(&node(l, r), &node(g * l, g * r));
+        assert!(tw.abs() < TOL && sw.abs() < TOL, "twist {tw}, swing {sw}");
+    }
+
+    #[test]
+    fn spins_about_the_opposed_normals_add_up() {
+        // Left turns by a about its normal (−y), right by b about its (+y):
+        // the right pad turns by a + b relative to where the left one would
+        // carry it; a = −b is a rigid turn of the box about y.
+        let (l, r) = grasp();
+        for (a, b) in [(0.1, 0.2), (0.25, -0.25), (-0.3, 0.05)] {
+            let (tw, sw) = twist::relative(&node(l, r), &node(spin(l, a), spin(r, b)));
+            assert!((tw - (a + b)).abs() < TOL, "a {a} b {b}: twist {tw}");
+            assert!(sw.abs() < TOL, "swing {sw}");
+        }
+    }
+
+    #[test]
+    fn a_tilt_of_one_pad_is_swing_not_twist() {
+        let (l, r) = grasp();
+        let tilted = r * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 0.2);
+        let (tw, sw) = twist::relative(&node(l, r), &node(l, tilted));
+        assert!(tw.abs() < TOL, "twist {tw}");
+        assert!((sw - 0.2).abs() < TOL, "swing {sw}");
+    }
+
+    #[test]
+    fn the_limit_refuses_and_names_the_node() {
+        let (l, r) = grasp();
+        let nodes: Vec<Node> = (0..5).map(|k| node(l, spin(r, 0.01 * k as f64))).collect();
+        let seg = |k: usize| padgrip::plan::file::Segment {
+            from: k,
+            to: k + 1,
+            force_reference: 1.0,
+            force_exact: 1.0,
+            force_paper: 1.0,
+            grasp_violation: 0.0,
+            grasp_violation_family: String::new(),
+            min_distance: None,
+            pad_twist_deg: None,
+        };
+        let mut segments: Vec<_> = (0..4).map(seg).collect();
+        twist::apply(&nodes, &mut segments, 3.0).unwrap();
+        // Segment k spans nodes k and k+1: the larger twist is at k+1.
+        for (k, s) in segments.iter().enumerate() {
+            let want = (0.01 * (k + 1) as f64).to_degrees();
+            let got = s.pad_twist_deg.unwrap();
+            assert!((got - want).abs() < 1e-9, "segment {k}: {got}");
+        }
+        let err = twist::apply(&nodes, &mut segments, 2.0).unwrap_err();
+        assert!(
+            err.contains("by 2.3° ") && err.contains("at node 5") && err.contains("limit 2°"),
+            "{err}"
+        );
+    }
+}
