@@ -235,6 +235,10 @@ pub struct ConstraintSpec {
     pub max_pad_twist_deg: f64,
 }
 
+/// `constraints.max_pad_twist_deg`'s default, deg: the relative pad twist
+/// the pads can follow (docs/planner.md#relative-pad-twist).
+pub const DEFAULT_MAX_PAD_TWIST_DEG: f64 = 1.0;
+
 /// Which closed-chain constraint set holds on every node (docs/planner.md).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -267,7 +271,7 @@ impl Default for ConstraintSpec {
             midpoints: false,
             relative_translation: None,
             normals: None,
-            max_pad_twist_deg: 1.0,
+            max_pad_twist_deg: DEFAULT_MAX_PAD_TWIST_DEG,
         }
     }
 }

@@ -12,6 +12,7 @@ use nalgebra::UnitQuaternion;
 
 use super::file::{Node, Segment};
 use crate::math::swing_twist_z;
+use crate::task::DEFAULT_MAX_PAD_TWIST_DEG as FOLLOWABLE_DEG;
 
 /// The right pad's rotation relative to the left one at a node, against its
 /// value at the first node (the grasp), split into the twist about the
@@ -65,4 +66,23 @@ pub fn apply(nodes: &[Node], segments: &mut [Segment], limit_deg: f64) -> Result
         ));
     }
     Ok(())
+}
+
+/// What the executor says before any motion when the plan twists the pads
+/// beyond [`FOLLOWABLE_DEG`] (measured from the node poses, so plans written
+/// before `pad_twist_deg` was reported are covered too); `None` otherwise.
+pub fn preflight_note(nodes: &[Node]) -> Option<String> {
+    if nodes.is_empty() {
+        return None;
+    }
+    let (k, twist) = worst(nodes);
+    let deg = twist.abs().to_degrees();
+    (deg > FOLLOWABLE_DEG).then(|| {
+        format!(
+            "note: this plan turns the right pad by {deg:.1}° about its normal relative to the \
+             left pad (node {}); the mounts tilt but do not spin, so expect the box to turn by \
+             about that much on the pad faces (docs/planner.md#relative-pad-twist)",
+            k + 1
+        )
+    })
 }
