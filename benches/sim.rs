@@ -12,7 +12,7 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector2, Vector3};
 use padgrip::pad::PadGeometry;
 use padgrip::sim::BodyVelocity;
 use padgrip::sim::contact::{ContactModel, ContactParams, ContactResult, FacePlane};
-use padgrip::sim::mount::{Mount, MountParams};
+use padgrip::sim::mount::{Against, Hand, Mount, MountParams};
 
 #[path = "../tests/suite/support/repo.rs"]
 mod repo;
@@ -88,6 +88,14 @@ fn bisect(mut force: impl FnMut(f64) -> f64) -> f64 {
     d
 }
 
+fn against<'a>(m: &'a ContactModel, face: &'a FacePlane, z: &'a BodyVelocity) -> Against<'a> {
+    Against {
+        contact: m,
+        face,
+        box_velocity: z,
+    }
+}
+
 fn mount_setup() -> (ContactModel, Mount, FacePlane, Isometry3<f64>) {
     let m = model();
     let mount = Mount::new(MountParams::from_geometry(&PadGeometry::default())).unwrap();
@@ -99,11 +107,11 @@ fn mount_setup() -> (ContactModel, Mount, FacePlane, Isometry3<f64>) {
     let mut out = ContactResult::default();
     let depth = bisect(|d| {
         let s = mount.solve_contact(
-            &pose(d, mis),
-            &z,
-            &m,
-            &face,
-            &z,
+            Hand {
+                pose: &pose(d, mis),
+                velocity: &z,
+            },
+            against(&m, &face, &z),
             &Vector2::zeros(),
             &mut out,
         );
@@ -121,11 +129,11 @@ fn mount_solve_cold(b: divan::Bencher) {
     let mut out = ContactResult::default();
     b.bench_local(|| {
         let s = mount.solve_contact(
-            black_box(&hand),
-            &z,
-            &m,
-            &face,
-            &z,
+            Hand {
+                pose: black_box(&hand),
+                velocity: &z,
+            },
+            against(&m, &face, &z),
             &Vector2::zeros(),
             &mut out,
         );
@@ -138,11 +146,27 @@ fn mount_solve_warm(b: divan::Bencher) {
     let (m, mount, face, hand) = mount_setup();
     let z = BodyVelocity::zero();
     let mut out = ContactResult::default();
-    let sol = mount.solve_contact(&hand, &z, &m, &face, &z, &Vector2::zeros(), &mut out);
+    let sol = mount.solve_contact(
+        Hand {
+            pose: &hand,
+            velocity: &z,
+        },
+        against(&m, &face, &z),
+        &Vector2::zeros(),
+        &mut out,
+    );
     // The hand moved 1 µm deeper since the last step (1 mm/s at 1 kHz).
     let hand2 = Translation3::new(0.0, 0.0, -1e-6) * hand;
     b.bench_local(|| {
-        let s = mount.solve_contact(black_box(&hand2), &z, &m, &face, &z, &sol.tilt, &mut out);
+        let s = mount.solve_contact(
+            Hand {
+                pose: black_box(&hand2),
+                velocity: &z,
+            },
+            against(&m, &face, &z),
+            &sol.tilt,
+            &mut out,
+        );
         black_box(s.tilt)
     });
 }

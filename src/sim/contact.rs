@@ -296,6 +296,21 @@ pub struct ContactModel {
     statics_inv: Matrix3<f64>,
 }
 
+/// What one contact evaluation sums up, written into its
+/// [`ContactResult`]: the force and moment on the box (the moment about
+/// `origin`, the pad frame's origin), the total normal load and its
+/// first moment `cop` (pad frame; the CoP is `cop / normal`), the cells'
+/// shares and the number of points in contact.
+struct Resultant {
+    force: Vector3<f64>,
+    moment: Vector3<f64>,
+    origin: Vector3<f64>,
+    normal: f64,
+    cop: Vector2<f64>,
+    cells: [f64; 3],
+    active: usize,
+}
+
 impl ContactModel {
     pub fn new(geometry: &PadGeometry, params: ContactParams) -> Result<Self, SimError> {
         geometry.validate().map_err(|reason| SimError::Param {
@@ -402,7 +417,18 @@ impl ContactModel {
             out.points.clear();
             out.stiffness_moments = stiff;
             out.damping_moments = damp;
-            self.finish(out, force, moment, origin, n_sum, cop, cells, active);
+            Self::finish(
+                out,
+                &Resultant {
+                    force,
+                    moment,
+                    origin,
+                    normal: n_sum,
+                    cop,
+                    cells,
+                    active,
+                },
+            );
             return;
         };
         let n_pts = rings * spokes;
@@ -513,29 +539,32 @@ impl ContactModel {
         damp = sd.world(&ex, &ey);
         out.stiffness_moments = stiff;
         out.damping_moments = damp;
-        self.finish(out, force, moment, origin, n_sum, cop, cells, active);
+        Self::finish(
+            out,
+            &Resultant {
+                force,
+                moment,
+                origin,
+                normal: n_sum,
+                cop,
+                cells,
+                active,
+            },
+        );
     }
 
-    #[allow(clippy::too_many_arguments)]
-    fn finish(
-        &self,
-        out: &mut ContactResult,
-        force: Vector3<f64>,
-        moment: Vector3<f64>,
-        origin: Vector3<f64>,
-        n_sum: f64,
-        cop: Vector2<f64>,
-        cells: [f64; 3],
-        active: usize,
-    ) {
-        out.force_on_box = force;
-        out.moment_on_box = moment;
-        out.moment_point = origin;
-        out.normal_force = n_sum;
-        out.cop = (active > 0 && n_sum > 0.0).then(|| cop / n_sum);
-        out.cell_forces = cells;
-        out.active_points = active;
-        if active == 0 {
+    /// Write one evaluation's resultant into `out` (both exits of
+    /// [`ContactModel::evaluate_into`]).
+    #[inline]
+    fn finish(out: &mut ContactResult, r: &Resultant) {
+        out.force_on_box = r.force;
+        out.moment_on_box = r.moment;
+        out.moment_point = r.origin;
+        out.normal_force = r.normal;
+        out.cop = (r.active > 0 && r.normal > 0.0).then(|| r.cop / r.normal);
+        out.cell_forces = r.cells;
+        out.active_points = r.active;
+        if r.active == 0 {
             out.pressures.clear();
             out.loads.clear();
             out.points.clear();

@@ -24,6 +24,23 @@ use super::contact::{ContactModel, ContactResult, FacePlane};
 use super::{BodyVelocity, SimError, param};
 use crate::pad::PadGeometry;
 
+/// The hand a mount rides on: the nominal pad frame (the pad frame at
+/// zero tilt) and the hand's velocity field, which the pad moves with.
+#[derive(Debug, Clone, Copy)]
+pub struct Hand<'a> {
+    pub pose: &'a Isometry3<f64>,
+    pub velocity: &'a BodyVelocity,
+}
+
+/// What a mounted pad presses on: the pad–box contact model, the box face
+/// and the box's velocity field.
+#[derive(Debug, Clone, Copy)]
+pub struct Against<'a> {
+    pub contact: &'a ContactModel,
+    pub face: &'a FacePlane,
+    pub box_velocity: &'a BodyVelocity,
+}
+
 /// Mount parameters.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MountParams {
@@ -143,25 +160,26 @@ impl Mount {
 
     /// Solve the mount against the pad–box contact; `result` receives the
     /// contact at the solution. The pad moves with the hand's velocity
-    /// field `hand_velocity` (tilt rate neglected).
-    #[allow(clippy::too_many_arguments)]
+    /// field (tilt rate neglected).
     pub fn solve_contact(
         &self,
-        hand: &Isometry3<f64>,
-        hand_velocity: &BodyVelocity,
-        contact: &ContactModel,
-        face: &FacePlane,
-        box_velocity: &BodyVelocity,
+        hand: Hand<'_>,
+        against: Against<'_>,
         initial_tilt: &Vector2<f64>,
         result: &mut ContactResult,
     ) -> MountSolution {
-        let pivot = self.pivot(hand);
-        let (sol, last_at_solution) = self.solve_inner(hand, initial_tilt, |pose| {
-            contact.evaluate_into(pose, hand_velocity, face, box_velocity, result);
+        let Against {
+            contact,
+            face,
+            box_velocity,
+        } = against;
+        let pivot = self.pivot(hand.pose);
+        let (sol, last_at_solution) = self.solve_inner(hand.pose, initial_tilt, |pose| {
+            contact.evaluate_into(pose, hand.velocity, face, box_velocity, result);
             result.moment_on_pad_about(&pivot)
         });
         if !last_at_solution {
-            contact.evaluate_into(&sol.pad_pose, hand_velocity, face, box_velocity, result);
+            contact.evaluate_into(&sol.pad_pose, hand.velocity, face, box_velocity, result);
         }
         sol
     }

@@ -6,7 +6,7 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector2, Vector3};
 use padgrip::pad::PadGeometry;
 use padgrip::sim::BodyVelocity;
 use padgrip::sim::contact::{ContactModel, ContactParams, ContactResult, FacePlane};
-use padgrip::sim::mount::{Mount, MountParams};
+use padgrip::sim::mount::{Against, Hand, Mount, MountParams};
 
 const R: f64 = 0.025;
 
@@ -90,7 +90,19 @@ fn press(n: f64, mis: f64, compliant: bool) -> Pressed {
     let mut eval = |depth: f64| {
         let hand = hand_pose(depth, mis);
         if compliant {
-            let s = m.solve_contact(&hand, &z, &c, &face, &z, &Vector2::zeros(), &mut res);
+            let s = m.solve_contact(
+                Hand {
+                    pose: &hand,
+                    velocity: &z,
+                },
+                Against {
+                    contact: &c,
+                    face: &face,
+                    box_velocity: &z,
+                },
+                &Vector2::zeros(),
+                &mut res,
+            );
             assert!(s.converged, "mount did not converge: {s:?}");
             // The returned contact is the one at the solution's pad pose.
             let fresh = c.evaluate(&s.pad_pose, &z, &face, &z);

@@ -9,7 +9,7 @@ use padgrip::pad::Side;
 use padgrip::plan::file::Plan;
 use padgrip::robot::Robot;
 use padgrip::sim::contact::{ContactModel, FacePlane};
-use padgrip::sim::mount::Mount;
+use padgrip::sim::mount::{Against, Hand, Mount};
 use padgrip::sim::scene::{Scene, SceneParams};
 use padgrip::sim::servo::ServoParams;
 use padgrip::sim::{BodyVelocity, SimError};
@@ -241,11 +241,15 @@ fn the_dynamic_mount_settles_where_the_quasi_static_solver_does() {
         };
         let mut res = Default::default();
         let sol = mount.solve_contact(
-            &hand,
-            &BodyVelocity::zero(),
-            &contact,
-            &face,
-            &BodyVelocity::zero(),
+            Hand {
+                pose: &hand,
+                velocity: &BodyVelocity::zero(),
+            },
+            Against {
+                contact: &contact,
+                face: &face,
+                box_velocity: &BodyVelocity::zero(),
+            },
             &tilt,
             &mut res,
         );
