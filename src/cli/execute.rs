@@ -12,7 +12,7 @@ use crate::control::alignment::DeadZone;
 use crate::exec::log::RunLog;
 use crate::exec::sim_target::{SimTarget, Support, bench_calibration, scene_params};
 use crate::exec::target::{Observation, Target, TargetError};
-use crate::exec::{self, Controller, ExecError, Outcome, Progress, Settings};
+use crate::exec::{self, Controller, Outcome, Progress, RunIo, RunObserver, Settings};
 use crate::nao::pads::{PadSource, ReplayPads, SerialPads};
 use crate::nao::protocol::render_command;
 use crate::nao::{NaoConfig, NaoTarget};
@@ -340,14 +340,55 @@ fn build_target(
     })
 }
 
+/// Everything the run is made of, once the inputs are checked.
+struct Setup {
+    plan: Plan,
+    robot: Arc<Robot>,
+    settings: Settings,
+    scene: SceneParams,
+    support: Support,
+}
+
+/// The run's log (from here on every failure is written into it and it is
+/// closed before returning), its target and the calibration the pads are
+/// read with.
+struct Opened {
+    log: Option<RunLog>,
+    target: Box<dyn Target>,
+    calibration: Calibration,
+}
+
+/// Stages: check the arguments and outputs, set up (load, preflight:
+/// check the plan and print its notes, settings, simulator), open the log
+/// and the target, drive the run, report.
 pub fn run(a: Args) -> Result<(), CliError> {
+    let plot_format = check_args(&a)?;
+    let setup = setup(&a)?;
+    let interrupt = interrupt_flag();
+    let mut opened = open(&a, &setup)?;
+    let (outcome, wall) = drive(&a, &setup, &mut opened, &interrupt)?;
+    report(&a, &setup, plot_format, opened.log, outcome, wall)
+}
+
+/// The flag Ctrl-C sets.
+fn interrupt_flag() -> Arc<AtomicBool> {
+    let interrupt = Arc::new(AtomicBool::new(false));
+    let flag = interrupt.clone();
+    // A second handler cannot be installed (tests run several commands in
+    // one process); the first one keeps working.
+    let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
+    interrupt
+}
+
+/// The options that need no file, and every output path, checked before
+/// any work (nothing moves, no simulation runs, when one cannot be
+/// written). Returns the figure's format.
+fn check_args(a: &Args) -> Result<Option<crate::io::ImageFormat>, CliError> {
     if a.dry_run && a.target != TargetKind::Nao {
         return Err(CliError::input(
             "--dry-run is for --target nao (the simulator sends nothing)",
         ));
     }
-    // Every output path is checked before any work (nothing moves, no
-    // simulation runs, when one cannot be written).
     let plot_format = match &a.plot {
         Some(p) => Some(crate::io::ImageFormat::from_path(p, "--plot").map_err(CliError::input)?),
         None => None,
@@ -362,13 +403,38 @@ pub fn run(a: Args) -> Result<(), CliError> {
             crate::io::check_output(p, flag).map_err(CliError::input)?;
         }
     }
+    Ok(plot_format)
+}
+
+/// Load the plan and the robot, preflight, the settings, the simulator,
+/// the target's options.
+fn setup(a: &Args) -> Result<Setup, CliError> {
     let plan = Plan::load(&a.plan).map_err(CliError::input)?;
     let robot_config = resolve_robot_config(a.robot_config.as_deref(), &a.plan, &plan)?;
     let robot = Arc::new(Robot::load(&robot_config).map_err(CliError::input)?);
-    let force_ceiling = a.force_ceiling.unwrap_or(robot.config.grip.force_ceiling);
+    preflight(&plan, &robot, &robot_config)?;
+    let settings = settings(a, &robot);
+    settings.validate().map_err(CliError::input)?;
+    exec::check_forces(&plan, &settings)
+        .map_err(|e| CliError::input(format!("{}: {e}", a.plan.display())))?;
+    let scene = sim_scene(a, &robot, &plan)?;
+    let support = a.support.resolve(&plan);
+    check_target_args(a)?;
+    Ok(Setup {
+        plan,
+        robot,
+        settings,
+        scene,
+        support,
+    })
+}
+
+/// Before anything is built: the plan fits the robot, then the notes
+/// about the plan (on stderr).
+fn preflight(plan: &Plan, robot: &Robot, robot_config: &Path) -> Result<(), CliError> {
     exec::check_plan(
-        &plan,
-        &robot,
+        plan,
+        robot,
         &robot
             .joint_names()
             .iter()
@@ -383,14 +449,19 @@ pub fn run(a: Args) -> Result<(), CliError> {
             &plan.inputs.robot.sha256[..plan.inputs.robot.sha256.len().min(12)]
         );
     }
-    let settings = Settings {
+    Ok(())
+}
+
+/// The executor's settings from the arguments and the robot's grip limits.
+fn settings(a: &Args, robot: &Robot) -> Settings {
+    Settings {
         controller: match a.controller {
             ControllerArg::Hybrid => Controller::Hybrid,
             ControllerArg::ForceOnly => Controller::ForceOnly,
         },
         misalign_deg: a.misalign_deg,
         force_override: a.force,
-        force_ceiling,
+        force_ceiling: a.force_ceiling.unwrap_or(robot.config.grip.force_ceiling),
         alignment: crate::control::alignment::Settings {
             shape: match a.align_dead_zone {
                 DeadZoneArg::Shifted => DeadZone::Shifted,
@@ -403,11 +474,12 @@ pub fn run(a: Args) -> Result<(), CliError> {
             ..crate::control::ls_update::Settings::default()
         },
         ..Settings::default()
-    };
-    settings.validate().map_err(CliError::input)?;
-    exec::check_forces(&plan, &settings)
-        .map_err(|e| CliError::input(format!("{}: {e}", a.plan.display())))?;
-    let mut scene = scene_params(&robot, &plan, a.seed);
+    }
+}
+
+/// The simulator's parameters (also the dry run's stand-in robot).
+fn sim_scene(a: &Args, robot: &Robot, plan: &Plan) -> Result<SceneParams, CliError> {
+    let mut scene = scene_params(robot, plan, a.seed);
     if let Some(k) = a.mount_stiffness {
         if !(k.is_finite() && k > 0.0) {
             return Err(CliError::input(format!(
@@ -419,8 +491,11 @@ pub fn run(a: Args) -> Result<(), CliError> {
     scene
         .validate(robot.dof())
         .map_err(|e| CliError::input(format!("simulator: {e}")))?;
-    let support = a.support.resolve(&plan);
-    // Input checks of the NAO target's options (before any file is made).
+    Ok(scene)
+}
+
+/// Input checks of the NAO target's options (before any file is made).
+fn check_target_args(a: &Args) -> Result<(), CliError> {
     if a.target == TargetKind::Nao && !a.dry_run {
         if a.robot.is_none() {
             return Err(CliError::input(
@@ -443,85 +518,120 @@ pub fn run(a: Args) -> Result<(), CliError> {
             "note: --dry-run uses the simulated pads' own bench calibration, not --calibration"
         );
     }
-    let interrupt = Arc::new(AtomicBool::new(false));
-    {
-        let flag = interrupt.clone();
-        // A second handler cannot be installed (tests run several commands
-        // in one process); the first one keeps working.
-        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
-    }
-    // From here on the log exists: every failure is written into it and it
-    // is closed before returning.
+    Ok(())
+}
+
+/// Create the log (with the 3D view) and build the target; a target that
+/// cannot be built is written into the log, which is closed.
+fn open(a: &Args, s: &Setup) -> Result<Opened, CliError> {
     let mut log = match &a.log {
         Some(p) => Some(RunLog::create(p).map_err(CliError::input)?),
         None => None,
     };
     if let Some(l) = log.as_mut() {
-        l.draw_3d(robot.clone(), &plan);
+        l.draw_3d(s.robot.clone(), &s.plan);
     }
-    let built = build_target(&a, &robot, &plan, &scene, support, settings.rate).and_then(|b| {
-        crate::sensing::reading::check_geometry(&b.1, &robot.pad).map_err(CliError::input)?;
-        Ok(b)
-    });
-    let (mut target, calibration) = match built {
-        Ok(t) => t,
+    let built =
+        build_target(a, &s.robot, &s.plan, &s.scene, s.support, s.settings.rate).and_then(|b| {
+            crate::sensing::reading::check_geometry(&b.1, &s.robot.pad).map_err(CliError::input)?;
+            Ok(b)
+        });
+    match built {
+        Ok((target, calibration)) => Ok(Opened {
+            log,
+            target,
+            calibration,
+        }),
         Err(err) => {
-            if let Some(mut l) = log.take() {
+            if let Some(mut l) = log {
                 l.event(0.0, "error", &err.message);
                 let _ = l.finish(None);
             }
-            return Err(err);
+            Err(err)
         }
-    };
-    let tty = std::io::stderr().is_terminal() && !a.quiet && !a.dry_run;
-    let mut last_draw = std::time::Instant::now();
-    let mut progress = |p: &Progress| {
-        if tty && last_draw.elapsed().as_millis() >= 100 {
-            last_draw = std::time::Instant::now();
+    }
+}
+
+/// The progress line on stderr: drawn on a terminal only, at most every
+/// 100 ms.
+struct ProgressLine {
+    tty: bool,
+    last_draw: std::time::Instant,
+}
+
+impl RunObserver for ProgressLine {
+    fn progress(&mut self, p: &Progress) {
+        if self.tty && self.last_draw.elapsed().as_millis() >= 100 {
+            self.last_draw = std::time::Instant::now();
             eprint!("{}", bar(p));
             let _ = std::io::stderr().flush();
         }
+    }
+}
+
+/// Run the plan, reporting to the log and the progress line. Returns the
+/// outcome and when the run started (wall clock).
+fn drive(
+    a: &Args,
+    s: &Setup,
+    opened: &mut Opened,
+    interrupt: &AtomicBool,
+) -> Result<(Outcome, std::time::Instant), CliError> {
+    let tty = std::io::stderr().is_terminal() && !a.quiet && !a.dry_run;
+    let mut line = ProgressLine {
+        tty,
+        last_draw: std::time::Instant::now(),
     };
     if !a.quiet {
         eprintln!(
             "executing {} on {} ({}, support {}, seed {}, misalignment {}°)",
             a.plan.display(),
-            target.name(),
-            settings.controller.name(),
-            support.name(),
+            opened.target.name(),
+            s.settings.controller.name(),
+            s.support.name(),
             a.seed,
             a.misalign_deg
         );
     }
     let wall = std::time::Instant::now();
-    let result = exec::execute(
-        &robot,
-        &plan,
-        &calibration,
-        &settings,
-        target.as_mut(),
-        log.as_mut(),
-        &mut progress,
-        &interrupt,
-    );
+    let job = exec::Job {
+        robot: &s.robot,
+        plan: &s.plan,
+        calibration: &opened.calibration,
+        settings: &s.settings,
+    };
+    let mut io = RunIo::new(opened.target.as_mut(), interrupt);
+    if let Some(l) = opened.log.as_mut() {
+        io = io.observe(l);
+    }
+    let result = exec::execute(job, io.observe(&mut line));
     if tty {
         eprintln!();
     }
-    let outcome = match result {
-        Ok(o) => o,
+    match result {
+        Ok(o) => Ok((o, wall)),
         Err(e) => {
-            if let Some(mut l) = log.take() {
+            if let Some(mut l) = opened.log.take() {
                 l.event(0.0, "error", &e.to_string());
                 let _ = l.finish(None);
             }
-            return Err(match e {
-                ExecError::Input(m) => CliError::input(m),
-                other => CliError::job(other),
-            });
+            Err(CliError::input(e))
         }
-    };
+    }
+}
+
+/// Close the log, print the metrics, write the files, say how long it
+/// took; a run that ended early fails here, after all of it.
+fn report(
+    a: &Args,
+    s: &Setup,
+    plot_format: Option<crate::io::ImageFormat>,
+    log: Option<RunLog>,
+    outcome: Outcome,
+    wall: std::time::Instant,
+) -> Result<(), CliError> {
     let json = serde_json::to_string_pretty(&outcome.metrics).expect("json") + "\n";
-    if let Some(l) = log.take() {
+    if let Some(l) = log {
         match l.finish(Some(&outcome.metrics)) {
             Ok(p) if !a.quiet => eprintln!("log: {}", p.display()),
             Ok(_) => {}
@@ -538,21 +648,7 @@ pub fn run(a: Args) -> Result<(), CliError> {
         write_file(p, json.as_bytes())?;
     }
     if let (Some(p), Some(format)) = (&a.plot, plot_format) {
-        let title = a.title.clone().unwrap_or_else(|| {
-            a.plan
-                .file_name()
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_default()
-        });
-        let dead_zone = settings.alignment.dead_zone;
-        let bytes = match format {
-            crate::io::ImageFormat::Png => crate::exec::figure::png(&outcome, &title, dead_zone),
-            crate::io::ImageFormat::Svg => {
-                crate::exec::figure::svg(&outcome, &title, dead_zone).map(String::into_bytes)
-            }
-        }
-        .map_err(|e| CliError::job(format!("--plot {}: {e}", p.display())))?;
-        write_file(p, &bytes)?;
+        write_plot(a, p, format, &outcome, s.settings.alignment.dead_zone)?;
     }
     if let Some(p) = &a.samples {
         write_file(p, samples_csv(&outcome).as_bytes())?;
@@ -573,6 +669,30 @@ pub fn run(a: Args) -> Result<(), CliError> {
         Some(e) => Err(CliError::job(e)),
         None => Ok(()),
     }
+}
+
+/// The run figure (`--plot`), titled `--title` or the plan's file name.
+fn write_plot(
+    a: &Args,
+    path: &Path,
+    format: crate::io::ImageFormat,
+    outcome: &Outcome,
+    dead_zone: f64,
+) -> Result<(), CliError> {
+    let title = a.title.clone().unwrap_or_else(|| {
+        a.plan
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    });
+    let bytes = match format {
+        crate::io::ImageFormat::Png => crate::exec::figure::png(outcome, &title, dead_zone),
+        crate::io::ImageFormat::Svg => {
+            crate::exec::figure::svg(outcome, &title, dead_zone).map(String::into_bytes)
+        }
+    }
+    .map_err(|e| CliError::job(format!("--plot {}: {e}", path.display())))?;
+    write_file(path, &bytes)
 }
 
 /// The robot configuration: `--robot-config` as given, else the default

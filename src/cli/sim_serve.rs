@@ -128,17 +128,13 @@ fn start_posture(
         q_start: None,
     };
     let stop = AtomicBool::new(false);
-    let _ = exec::execute(
+    let job = exec::Job {
         robot,
         plan,
         calibration,
-        &settings,
-        &mut probe,
-        None,
-        &mut |_| {},
-        &stop,
-    )
-    .map_err(CliError::input)?;
+        settings: &settings,
+    };
+    let _ = exec::execute(job, exec::RunIo::new(&mut probe, &stop)).map_err(CliError::input)?;
     probe
         .q_start
         .ok_or_else(|| CliError::job("the executor did not reach its start posture"))

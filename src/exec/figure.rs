@@ -5,6 +5,7 @@
 //! against time.
 
 use super::Outcome;
+use super::metrics::Sample;
 use crate::plot::{Band, Chart, HLine, PlotError, Series, stack_png, stack_svg};
 
 const LEFT: [u8; 3] = [31, 119, 180];
@@ -32,15 +33,34 @@ pub fn svg(outcome: &Outcome, title: &str, dead_zone: f64) -> Result<String, Plo
     stack_svg(&charts(outcome, title, dead_zone), 900, 300)
 }
 
-/// The figure's panels.
+/// The samples' `f` against time (NaN where `f` is None).
+fn pts(s: &[Sample], f: impl Fn(&Sample) -> Option<f64>) -> Vec<[f64; 2]> {
+    s.iter().map(|r| [r.t, f(r).unwrap_or(f64::NAN)]).collect()
+}
+
+/// The figure's panels: force, CoP distance and (ground truth) the box's
+/// motion in the pads.
 fn charts(outcome: &Outcome, title: &str, dead_zone: f64) -> Vec<Chart> {
     let s = &outcome.samples;
     let t_end = s.last().map(|r| r.t).unwrap_or(1.0).max(1e-3);
-    let grasp = outcome.metrics.grasp_time;
     let x = Some((0.0, t_end));
-    let pts = |f: &dyn Fn(&super::metrics::Sample) -> Option<f64>| -> Vec<[f64; 2]> {
-        s.iter().map(|r| [r.t, f(r).unwrap_or(f64::NAN)]).collect()
-    };
+    let mut charts = vec![
+        force_chart(s, title, outcome.metrics.grasp_time, x),
+        cop_chart(s, dead_zone, x),
+    ];
+    if s.iter().any(|r| r.slip_translation.is_some()) {
+        charts.push(slip_chart(s, x));
+    }
+    charts
+}
+
+/// Both pads' normal forces and the reference.
+fn force_chart(
+    s: &[Sample],
+    title: &str,
+    grasp: Option<f64>,
+    x_range: Option<(f64, f64)>,
+) -> Chart {
     let mut force = Chart {
         title: format!(
             "{title}: normal force{}",
@@ -51,26 +71,32 @@ fn charts(outcome: &Outcome, title: &str, dead_zone: f64) -> Vec<Chart> {
         x_label: "time (s)".into(),
         y_label: "force (N)".into(),
         series: vec![
-            series("left", LEFT, false, pts(&|r| Some(r.force[0]))),
-            series("right", RIGHT, false, pts(&|r| Some(r.force[1]))),
-            series("reference", REF, true, pts(&|r| Some(r.force_reference))),
+            series("left", LEFT, false, pts(s, |r| Some(r.force[0]))),
+            series("right", RIGHT, false, pts(s, |r| Some(r.force[1]))),
+            series("reference", REF, true, pts(s, |r| Some(r.force_reference))),
         ],
-        x_range: x,
+        x_range,
         ..Chart::default()
     };
     force.series.retain(|c| !c.points.is_empty());
+    force
+}
+
+/// Both pads' CoP distances (measured, and true where known) with the
+/// dead zone.
+fn cop_chart(s: &[Sample], dead_zone: f64, x_range: Option<(f64, f64)>) -> Chart {
     let mut cop_series = vec![
         series(
             "left",
             LEFT,
             false,
-            pts(&|r| r.cop_distance[0].map(|d| d * 1e3)),
+            pts(s, |r| r.cop_distance[0].map(|d| d * 1e3)),
         ),
         series(
             "right",
             RIGHT,
             false,
-            pts(&|r| r.cop_distance[1].map(|d| d * 1e3)),
+            pts(s, |r| r.cop_distance[1].map(|d| d * 1e3)),
         ),
     ];
     let has_truth = s.iter().any(|r| r.true_cop_distance.is_some());
@@ -79,16 +105,20 @@ fn charts(outcome: &Outcome, title: &str, dead_zone: f64) -> Vec<Chart> {
             "left (true)",
             TRUE_L,
             true,
-            pts(&|r| r.true_cop_distance.and_then(|d| d[0]).map(|d| d * 1e3)),
+            pts(s, |r| {
+                r.true_cop_distance.and_then(|d| d[0]).map(|d| d * 1e3)
+            }),
         ));
         cop_series.push(series(
             "right (true)",
             TRUE_R,
             true,
-            pts(&|r| r.true_cop_distance.and_then(|d| d[1]).map(|d| d * 1e3)),
+            pts(s, |r| {
+                r.true_cop_distance.and_then(|d| d[1]).map(|d| d * 1e3)
+            }),
         ));
     }
-    let cop = Chart {
+    Chart {
         title: "CoP distance from the pad centre".into(),
         x_label: "time (s)".into(),
         y_label: "CoP distance (mm)".into(),
@@ -103,38 +133,37 @@ fn charts(outcome: &Outcome, title: &str, dead_zone: f64) -> Vec<Chart> {
             label: format!("{:.0} mm", dead_zone * 1e3),
             color: [0, 120, 0],
         }],
-        x_range: x,
+        x_range,
         ..Chart::default()
-    };
-    let mut charts = vec![force, cop];
-    if s.iter().any(|r| r.slip_translation.is_some()) {
-        charts.push(Chart {
-            title: "box motion in the pads (ground truth: sliding, twist and rocking together)"
-                .into(),
-            x_label: "time (s)".into(),
-            y_label: "slip (mm, deg)".into(),
-            series: vec![
-                series(
-                    "translation (mm)",
-                    [148, 103, 189],
-                    false,
-                    pts(&|r| r.slip_translation.map(|v| v * 1e3)),
-                ),
-                series(
-                    "rotation (deg)",
-                    [255, 127, 14],
-                    false,
-                    pts(&|r| r.slip_rotation_deg),
-                ),
-            ],
-            hlines: vec![HLine {
-                y: 2.0,
-                label: "2 mm / 2 deg".into(),
-                color: [120, 120, 120],
-            }],
-            x_range: x,
-            ..Chart::default()
-        });
     }
-    charts
+}
+
+/// The box's motion relative to the pads (ground truth).
+fn slip_chart(s: &[Sample], x_range: Option<(f64, f64)>) -> Chart {
+    Chart {
+        title: "box motion in the pads (ground truth: sliding, twist and rocking together)".into(),
+        x_label: "time (s)".into(),
+        y_label: "slip (mm, deg)".into(),
+        series: vec![
+            series(
+                "translation (mm)",
+                [148, 103, 189],
+                false,
+                pts(s, |r| r.slip_translation.map(|v| v * 1e3)),
+            ),
+            series(
+                "rotation (deg)",
+                [255, 127, 14],
+                false,
+                pts(s, |r| r.slip_rotation_deg),
+            ),
+        ],
+        hlines: vec![HLine {
+            y: 2.0,
+            label: "2 mm / 2 deg".into(),
+            color: [120, 120, 120],
+        }],
+        x_range,
+        ..Chart::default()
+    }
 }

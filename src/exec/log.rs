@@ -3,7 +3,8 @@
 //! channels). Written through `mcap_sink::FileSink` (a hidden
 //! `.NAME.partial` moved into place by [`RunLog::finish`], which the
 //! executor's caller runs on every exit path: a failed run still leaves a
-//! closed, readable log).
+//! closed, readable log). The log is one of the executor's
+//! [`RunObserver`]s: it writes what the run reports, as it reports it.
 //!
 //! With [`RunLog::draw_3d`] the run also plays back in Foxglove's 3D panel
 //! like the plan viewer export (`plan::mcap`): `/scene` (the collision
@@ -21,7 +22,7 @@ use std::sync::Arc;
 use nalgebra::{Isometry3, UnitQuaternion, Vector3 as NVector3};
 
 use super::metrics::{Metrics, Sample};
-use super::target::Observation;
+use super::{Controller, PeriodRecord, RunError, RunObserver};
 use crate::mcap_sink::foxglove::{
     ArrowPrimitive, Color, FrameTransform, FrameTransforms, Pose, Quaternion, SceneEntity,
     SceneUpdate, Vector3,
@@ -299,15 +300,45 @@ impl RunLog {
         self.write(self.channels.events, ns, &msg);
     }
 
-    /// One control period.
-    pub fn period(
-        &mut self,
-        obs: &Observation,
-        command: &[f64],
-        sample: &Sample,
-        truth: Option<&Truth>,
-        joints: &[String],
-    ) {
+    /// The metrics as the last event, then close and move into place.
+    pub fn finish(mut self, metrics: Option<&Metrics>) -> Result<PathBuf, LogError> {
+        if let Some(m) = metrics {
+            let text = serde_json::to_string(m).expect("json");
+            self.event(m.duration, "metrics", &text);
+        }
+        let path = self.file.path().to_path_buf();
+        let err = |m: String| LogError::Io {
+            path: path.display().to_string(),
+            message: m,
+        };
+        if let Some(f) = self.failed {
+            self.file.abandon();
+            return Err(err(f));
+        }
+        self.file.finish().map_err(|e| err(e.cause()))
+    }
+}
+
+/// The log's channels are written in the order the executor reports:
+/// `/events` for begin, grasped, done and error, every period's channels
+/// for `period`.
+impl RunObserver for RunLog {
+    fn begin(&mut self, t: f64, target: &str, controller: Controller) {
+        self.event(
+            t,
+            "begin",
+            &format!("target {target} controller {}", controller.name()),
+        );
+    }
+
+    fn period(&mut self, p: &PeriodRecord<'_>) {
+        let PeriodRecord {
+            obs,
+            command,
+            sample,
+            truth,
+            joints,
+        } = *p;
         let ns = nanos(obs.t);
         let ts = Time::from_nanos(ns);
         let joint_state = |q: &[f64]| JointState {
@@ -371,21 +402,15 @@ impl RunLog {
         }
     }
 
-    /// The metrics as the last event, then close and move into place.
-    pub fn finish(mut self, metrics: Option<&Metrics>) -> Result<PathBuf, LogError> {
-        if let Some(m) = metrics {
-            let text = serde_json::to_string(m).expect("json");
-            self.event(m.duration, "metrics", &text);
-        }
-        let path = self.file.path().to_path_buf();
-        let err = |m: String| LogError::Io {
-            path: path.display().to_string(),
-            message: m,
-        };
-        if let Some(f) = self.failed {
-            self.file.abandon();
-            return Err(err(f));
-        }
-        self.file.finish().map_err(|e| err(e.cause()))
+    fn grasped(&mut self, t: f64, squeeze: f64, _truth: Option<&Truth>) {
+        self.event(t, "grasped", &format!("after {squeeze:.2} s"));
+    }
+
+    fn done(&mut self, t: f64) {
+        self.event(t, "done", "plan complete");
+    }
+
+    fn error(&mut self, t: f64, e: &RunError) {
+        self.event(t, "error", &e.to_string());
     }
 }

@@ -25,7 +25,7 @@
 use nalgebra::{Isometry3, UnitQuaternion, Vector2, Vector3};
 use serde::Serialize;
 
-use super::{Controller, Phase};
+use super::{Controller, Phase, RunObserver};
 use crate::control::tracking::{Solution, Status};
 use crate::sensing::reading::PadReading;
 use crate::sim::Truth;
@@ -551,5 +551,18 @@ impl MetricsBuilder {
             },
             error,
         }
+    }
+}
+
+/// The metrics' events: the grasp (the slip and after-grasp windows start)
+/// and a dropped or lost box. The per-period accounting is
+/// [`MetricsBuilder::sample`], whose sample the other observers get.
+impl RunObserver for MetricsBuilder {
+    fn grasped(&mut self, t: f64, _squeeze: f64, truth: Option<&Truth>) {
+        self.grasp_established(t, truth);
+    }
+
+    fn dropped(&mut self, t: f64) {
+        self.dropped_at = Some(t);
     }
 }

@@ -40,7 +40,6 @@ use crate::robot::Robot;
 use crate::sensing::filter::PadMedian;
 use crate::sensing::reading::{Calibration, PadReading};
 use crate::sim::Truth;
-use log::RunLog;
 use metrics::{Metrics, MetricsBuilder, Sample};
 use target::{Observation, Target, TargetError};
 
@@ -213,19 +212,92 @@ impl Settings {
     }
 }
 
-/// Why a run did not complete.
+/// Why a run could not start: the plan, settings or calibration do not fit
+/// this robot or target (nothing was sent): exit 2. A run that fails after
+/// it started says why in [`Outcome::error`] instead.
 #[derive(Debug, thiserror::Error)]
 pub enum ExecError {
-    /// The plan, settings or calibration do not fit this robot or target
-    /// (nothing was sent): exit 2.
     #[error("{0}")]
     Input(String),
-    /// The target failed (connection, timeout, safety, simulation): exit 1.
+}
+
+/// Why a run that started ended early (exit 1). `Display` is the text the
+/// CLI prints and the metrics JSON's `error` carries.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RunError {
+    /// The target failed (connection, timeout, protocol, its own safety
+    /// checks, simulation, Ctrl-C), or halting it did.
     #[error("{target} target: {source}")]
     Target { target: String, source: TargetError },
-    /// The task failed (no grasp, box dropped or lost): exit 1.
-    #[error("{0}")]
-    Failed(String),
+    /// A pad sent nothing for `watchdog_periods` control periods.
+    #[error(transparent)]
+    Watchdog(#[from] Watchdog),
+    /// A pad's force went above the ceiling; the pads were opened
+    /// (`stop` says how far that got) and the run stopped.
+    #[error(
+        "{target} target: safety stop: {} pad force {force:.2} N above the ceiling {ceiling:.2} N: {stop}",
+        .side.name()
+    )]
+    ForceCeiling {
+        target: String,
+        side: Side,
+        force: f64,
+        ceiling: f64,
+        stop: Retreat,
+    },
+    /// The squeeze did not settle within `squeeze_timeout`.
+    #[error(
+        "no grasp after {timeout:.1} s of squeezing: mean force {force:.2} N, reference {reference:.2} N"
+    )]
+    NoGrasp {
+        timeout: f64,
+        force: f64,
+        reference: f64,
+    },
+    /// The box (ground truth) fell more than `drop_distance` below its
+    /// planned height, `below_mm` mm.
+    #[error("box dropped at t = {t:.2} s: {below_mm:.0} mm below its planned height")]
+    BoxDropped { t: f64, below_mm: f64 },
+    /// Both pad forces stayed below the contact threshold ξ for 3 periods.
+    #[error("box lost at t = {t:.2} s: both pad forces below {xi} N")]
+    BoxLost { t: f64, xi: f64 },
+    /// A control loop refused its input.
+    #[error("controller: {0}")]
+    Controller(crate::control::Error),
+    /// The tracking QP failed.
+    #[error("tracking QP: {0}")]
+    Tracking(crate::control::Error),
+}
+
+/// The pad-data watchdog's trip: no data from `side` for `periods` control
+/// periods.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error(
+    "pads target: safety stop: watchdog: no {} pad data for {periods} control periods",
+    .side.name()
+)]
+pub struct Watchdog {
+    pub side: Side,
+    pub periods: u32,
+}
+
+/// How the opening after a force-ceiling trip ended.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Retreat {
+    #[error("stopped (no opening command: tracking QP failed)")]
+    NoOpening,
+    #[error("stopped (the opening command failed)")]
+    CommandFailed,
+    #[error("stopped while opening ({0})")]
+    TickFailed(TargetError),
+    #[error("stopped while opening ({0})")]
+    Watchdog(Watchdog),
+    /// The arms reached the opening command: by `mm` mm in `periods`.
+    #[error("opened by {mm:.0} mm in {periods} periods and stopped")]
+    Opened { mm: f64, periods: usize },
+    /// `retreat_time` passed before the arms got there.
+    #[error("opening for {seconds:.2} s, then stopped")]
+    TimedOut { seconds: f64 },
 }
 
 /// Control phase.
@@ -248,7 +320,8 @@ impl Phase {
     }
 }
 
-/// What the progress callback sees once per control period.
+/// What the progress observers ([`RunObserver::progress`]) see once per
+/// control period.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Progress {
     pub phase: Phase,
@@ -275,7 +348,78 @@ pub struct Outcome {
     /// Every joint command sent, in order.
     pub commands: Vec<Vec<f64>>,
     /// The error that ended the run early, if any.
-    pub error: Option<String>,
+    pub error: Option<RunError>,
+}
+
+/// One control period as the observers see it: the command sent, the
+/// observation that followed, its metrics sample and the ground truth.
+#[derive(Debug, Clone, Copy)]
+pub struct PeriodRecord<'a> {
+    pub obs: &'a Observation,
+    pub command: &'a [f64],
+    pub sample: &'a Sample,
+    pub truth: Option<&'a Truth>,
+    /// The plan's joint names, the order of `command` and `obs.q`.
+    pub joints: &'a [String],
+}
+
+/// What a run reports as it goes: the run log, the CLI's progress line and
+/// the metrics builder implement it. Every method defaults to nothing.
+/// The executor calls the metrics builder first, then the observers in the
+/// order they were given, each call as soon as its event happens:
+/// `begin`, then per period `period` and (not while opening after a
+/// force-ceiling trip) `progress`, `grasped` once the squeeze settled,
+/// `dropped` before a box-dropped or box-lost stop, `done` at the end of
+/// the plan, `error` when the run ended early.
+pub trait RunObserver {
+    /// The target's first observation, at `t`.
+    fn begin(&mut self, _t: f64, _target: &str, _controller: Controller) {}
+    /// One control period.
+    fn period(&mut self, _p: &PeriodRecord<'_>) {}
+    /// The progress of the period just reported.
+    fn progress(&mut self, _p: &Progress) {}
+    /// The grasp is established at `t` after `squeeze` s of squeezing.
+    fn grasped(&mut self, _t: f64, _squeeze: f64, _truth: Option<&Truth>) {}
+    /// The box was dropped or lost at `t`.
+    fn dropped(&mut self, _t: f64) {}
+    /// The plan is complete at `t`.
+    fn done(&mut self, _t: f64) {}
+    /// The run ended early at `t` (after the target was halted).
+    fn error(&mut self, _t: f64, _e: &RunError) {}
+}
+
+/// What a run executes.
+#[derive(Debug, Clone, Copy)]
+pub struct Job<'a> {
+    pub robot: &'a Robot,
+    pub plan: &'a Plan,
+    pub calibration: &'a Calibration,
+    pub settings: &'a Settings,
+}
+
+/// What a run drives and reports to: the target, the observers, and the
+/// flag that stops it (Ctrl-C).
+pub struct RunIo<'a> {
+    pub target: &'a mut dyn Target,
+    pub observers: Vec<&'a mut dyn RunObserver>,
+    pub interrupt: &'a AtomicBool,
+}
+
+impl<'a> RunIo<'a> {
+    /// `target` with no observers.
+    pub fn new(target: &'a mut dyn Target, interrupt: &'a AtomicBool) -> Self {
+        Self {
+            target,
+            observers: Vec::new(),
+            interrupt,
+        }
+    }
+
+    /// Also report to `observer` (after the ones already added).
+    pub fn observe(mut self, observer: &'a mut dyn RunObserver) -> Self {
+        self.observers.push(observer);
+        self
+    }
 }
 
 /// Check that `plan` fits `robot` and `target` before anything moves.
@@ -397,52 +541,27 @@ fn lerp(a: &[f64], b: &[f64], s: f64) -> Vec<f64> {
     a.iter().zip(b).map(|(x, y)| x + (y - x) * s).collect()
 }
 
-/// Run `plan` on `target`. `log` receives every period; `progress` is
-/// called once per period; `interrupt` stops the run (Ctrl-C). The target
-/// is halted (stiffness released) on every exit path. Errors before the
-/// first command are `ExecError::Input`; a run that fails after moving
-/// returns `Ok` with `Outcome::error` set, so its metrics and log survive.
-#[allow(clippy::too_many_arguments)]
-pub fn execute(
-    robot: &Robot,
-    plan: &Plan,
-    calibration: &Calibration,
-    settings: &Settings,
-    target: &mut dyn Target,
-    mut log: Option<&mut RunLog>,
-    progress: &mut dyn FnMut(&Progress),
-    interrupt: &AtomicBool,
-) -> Result<Outcome, ExecError> {
-    settings.validate().map_err(ExecError::Input)?;
-    check_plan(plan, robot, target.joint_names())?;
-    check_forces(plan, settings)?;
-    let mut run = Run::new(robot, plan, calibration, settings)?;
-    let result = run.run(target, &mut log, progress, interrupt);
-    let halted = target.halt(true);
-    let mut error = result.err();
-    if let (None, Err(e)) = (&error, halted) {
-        error = Some(ExecError::Target {
-            target: target.name().into(),
-            source: e,
-        });
-    }
-    if let (Some(e), Some(l)) = (&error, log) {
-        l.event(run.t, "error", &e.to_string());
-    }
-    let metrics = run.metrics.finish(error.as_ref().map(|e| e.to_string()));
-    Ok(Outcome {
-        metrics,
-        samples: run.samples,
-        commands: run.commands,
-        error: error.map(|e| e.to_string()),
-    })
+/// Run `job` on `io.target`, reporting to `io.observers`; `io.interrupt`
+/// stops the run (Ctrl-C). The target is halted (stiffness released) on
+/// every exit path. Errors before the first command are
+/// `ExecError::Input`; a run that fails after moving returns `Ok` with
+/// `Outcome::error` set, so its metrics and log survive.
+pub fn execute<'a>(job: Job<'a>, io: RunIo<'a>) -> Result<Outcome, ExecError> {
+    job.settings.validate().map_err(ExecError::Input)?;
+    check_plan(job.plan, job.robot, io.target.joint_names())?;
+    check_forces(job.plan, job.settings)?;
+    Ok(Run::new(job, io)?.execute())
 }
 
+/// One run: the job, its I/O and the executor's state.
 struct Run<'a> {
     robot: &'a Robot,
     plan: &'a Plan,
     calibration: &'a Calibration,
     s: &'a Settings,
+    target: &'a mut dyn Target,
+    observers: Vec<&'a mut dyn RunObserver>,
+    interrupt: &'a AtomicBool,
     dt: f64,
     tracker: Tracker,
     force: force::ForceLoop,
@@ -466,15 +585,26 @@ struct Run<'a> {
     last_node: Vec<f64>,
     /// Pad radius, m.
     radius: f64,
+    /// What the progress observers see (updated every period).
+    progress: Progress,
+}
+
+/// A tracking (or hold) period's plan reference: the node, the segment's
+/// force reference and the planned box pose.
+struct NodeRef<'n> {
+    q: &'n [f64],
+    f_ref: f64,
+    box_pose: &'n Isometry3<f64>,
 }
 
 impl<'a> Run<'a> {
-    fn new(
-        robot: &'a Robot,
-        plan: &'a Plan,
-        calibration: &'a Calibration,
-        s: &'a Settings,
-    ) -> Result<Self, ExecError> {
+    fn new(job: Job<'a>, io: RunIo<'a>) -> Result<Self, ExecError> {
+        let Job {
+            robot,
+            plan,
+            calibration,
+            settings: s,
+        } = job;
         let input = |e: crate::control::Error| ExecError::Input(e.to_string());
         let tracker = Tracker::new(robot, s.tracking).map_err(input)?;
         let f0 = s.force_override.unwrap_or(plan.initial_force);
@@ -506,8 +636,21 @@ impl<'a> Run<'a> {
             plan,
             calibration,
             s,
+            target: io.target,
+            observers: io.observers,
+            interrupt: io.interrupt,
             dt: 1.0 / s.rate,
             tracker,
+            progress: Progress {
+                phase: Phase::Reach,
+                plan_time: 0.0,
+                plan_duration: plan.nodes.last().map(|n| n.t).unwrap_or(0.0),
+                t: 0.0,
+                segment: 0,
+                segments: plan.segments.len(),
+                f_mean: 0.0,
+                f_d: force.desired(),
+            },
             force,
             ls,
             grasp,
@@ -528,15 +671,44 @@ impl<'a> Run<'a> {
         })
     }
 
-    fn target_err(target: &dyn Target, e: TargetError) -> ExecError {
-        ExecError::Target {
-            target: target.name().into(),
+    /// Run, halt the target, report the error, finish the metrics.
+    fn execute(mut self) -> Outcome {
+        let result = self.run();
+        let halted = self.target.halt(true);
+        let mut error = result.err();
+        if let (None, Err(e)) = (&error, halted) {
+            error = Some(self.target_err(e));
+        }
+        if let Some(e) = &error {
+            let t = self.t;
+            self.notify(|o| o.error(t, e));
+        }
+        let metrics = self.metrics.finish(error.as_ref().map(|e| e.to_string()));
+        Outcome {
+            metrics,
+            samples: self.samples,
+            commands: self.commands,
+            error,
+        }
+    }
+
+    /// Call `f` on the metrics builder, then on every observer in order.
+    fn notify(&mut self, mut f: impl FnMut(&mut dyn RunObserver)) {
+        f(&mut self.metrics);
+        for o in self.observers.iter_mut() {
+            f(&mut **o);
+        }
+    }
+
+    fn target_err(&self, e: TargetError) -> RunError {
+        RunError::Target {
+            target: self.target.name().into(),
             source: e,
         }
     }
 
     /// The command at `q_node` with the current offset and rotations.
-    fn solve(&mut self, q_node: &[f64]) -> Result<tracking::Solution, ExecError> {
+    fn solve(&mut self, q_node: &[f64]) -> Result<tracking::Solution, RunError> {
         let cmd = [
             PadCommand {
                 ds: self.offset,
@@ -549,7 +721,7 @@ impl<'a> Run<'a> {
         ];
         self.tracker
             .solve(self.robot, q_node, &cmd, &mut self.q_buf)
-            .map_err(|e| ExecError::Failed(format!("tracking QP: {e}")))
+            .map_err(RunError::Tracking)
     }
 
     /// Clamp to the joint limits and the per-period speed limit.
@@ -565,7 +737,7 @@ impl<'a> Run<'a> {
 
     /// Take the observation's pad samples; `count_silence` = false for the
     /// begin observation (the watchdog counts control periods).
-    fn read_pads(&mut self, obs: &Observation, count_silence: bool) -> Result<(), ExecError> {
+    fn read_pads(&mut self, obs: &Observation, count_silence: bool) -> Result<(), Watchdog> {
         for side in Side::BOTH {
             let i = side.index();
             let cal = self.calibration.pad(side);
@@ -589,166 +761,146 @@ impl<'a> Run<'a> {
                 }
             }
             if st.silent >= self.s.watchdog_periods {
-                return Err(ExecError::Target {
-                    target: "pads".into(),
-                    source: TargetError::Safety(format!(
-                        "watchdog: no {} pad data for {} control periods",
-                        side.name(),
-                        st.silent
-                    )),
+                return Err(Watchdog {
+                    side,
+                    periods: st.silent,
                 });
             }
         }
         Ok(())
     }
 
-    fn run(
-        &mut self,
-        target: &mut dyn Target,
-        log: &mut Option<&mut RunLog>,
-        progress: &mut dyn FnMut(&Progress),
-        interrupt: &AtomicBool,
-    ) -> Result<(), ExecError> {
-        let plan = self.plan;
-        let q0 = plan.nodes[0].q.clone();
-        // Approach posture: pads open by the gap, turned by the
-        // misalignment.
-        self.robot.fk(&q0, &mut self.ws).expect("checked");
+    /// Algorithm 1: begin, reach, squeeze, track, hold.
+    fn run(&mut self) -> Result<(), RunError> {
+        let q0 = self.plan.nodes[0].q.clone();
+        let (q_start, q_from) = self.begin(&q0)?;
+        self.reach(&q_from, &q_start)?;
+        self.squeeze(&q0)?;
+        self.track()?;
+        self.hold()?;
+        let t = self.t;
+        self.notify(|o| o.done(t));
+        Ok(())
+    }
+
+    /// The approach posture (pads open by the gap, turned by the
+    /// misalignment) and the target's first observation; returns the
+    /// approach posture and the measured joints.
+    fn begin(&mut self, q0: &[f64]) -> Result<(Vec<f64>, Vec<f64>), RunError> {
+        self.robot.fk(q0, &mut self.ws).expect("checked");
         for side in Side::BOTH {
             let pose = self.robot.pad_pose(&self.ws, side);
             self.rel[side.index()] = misalignment(&pose, self.s.misalign_deg);
         }
-        self.solve(&q0)?;
+        self.solve(q0)?;
         let q_start = self.q_buf.clone();
-        let obs = target
+        let obs = self
+            .target
             .begin(&q_start)
-            .map_err(|e| Self::target_err(target, e))?;
+            .map_err(|e| self.target_err(e))?;
         self.t = obs.t;
         self.read_pads(&obs, false)?;
-        if let Some(l) = log.as_deref_mut() {
-            l.event(
-                obs.t,
-                "begin",
-                &format!(
-                    "target {} controller {}",
-                    target.name(),
-                    self.s.controller.name()
-                ),
-            );
-        }
-        let duration = plan.nodes.last().map(|n| n.t).unwrap_or(0.0);
-        let segs = plan.segments.len();
-        let mut prog = Progress {
-            phase: Phase::Reach,
-            plan_time: 0.0,
-            plan_duration: duration,
-            t: obs.t,
-            segment: 0,
-            segments: segs,
-            f_mean: 0.0,
-            f_d: self.force.desired(),
-        };
-        // Reach: move from wherever the target is to the approach posture.
+        let (t, controller) = (obs.t, self.s.controller);
+        let target = self.target.name().to_string();
+        self.notify(|o| o.begin(t, &target, controller));
+        self.progress.t = obs.t;
         self.last_cmd = obs.q.clone();
-        let reach_steps = obs
-            .q
+        Ok((q_start, obs.q))
+    }
+
+    /// Reach: move from wherever the target is to the approach posture.
+    fn reach(&mut self, q_from: &[f64], q_start: &[f64]) -> Result<(), RunError> {
+        let reach_steps = q_from
             .iter()
-            .zip(&q_start)
+            .zip(q_start)
             .map(|(a, b)| ((b - a).abs() / (self.s.reach_speed * self.dt)).ceil() as usize)
             .max()
             .unwrap_or(0);
-        let q_from = obs.q.clone();
         for k in 1..=reach_steps {
-            let mut q = lerp(&q_from, &q_start, k as f64 / reach_steps as f64);
+            let mut q = lerp(q_from, q_start, k as f64 / reach_steps as f64);
             self.clamp(&mut q);
-            self.send(
-                target,
-                log,
-                &q,
-                Phase::Reach,
-                None,
-                &mut prog,
-                progress,
-                interrupt,
-            )?;
+            self.send(&q, Phase::Reach, None)?;
         }
-        // Squeeze at the first node.
+        Ok(())
+    }
+
+    /// Squeeze at the first node until the force has settled (and, hybrid,
+    /// the CoPs are within the dead zone); then the grasp is established.
+    fn squeeze(&mut self, q0: &[f64]) -> Result<(), RunError> {
         let mut settled = 0.0;
         let t_squeeze = self.t;
         loop {
             if self.t - t_squeeze > self.s.squeeze_timeout {
-                let f = 0.5 * (self.pads[0].reading.force + self.pads[1].reading.force);
-                return Err(ExecError::Failed(format!(
-                    "no grasp after {:.1} s of squeezing: mean force {f:.2} N, reference {:.2} N",
-                    self.s.squeeze_timeout,
-                    self.force.desired()
-                )));
+                return Err(RunError::NoGrasp {
+                    timeout: self.s.squeeze_timeout,
+                    force: 0.5 * (self.pads[0].reading.force + self.pads[1].reading.force),
+                    reference: self.force.desired(),
+                });
             }
-            self.control_step(&q0, None)?;
+            self.control_step(q0, None)?;
             let mut q = self.q_buf.clone();
             self.clamp(&mut q);
-            let ok = self.force.latched()
-                && (0.5 * (self.pads[0].reading.force + self.pads[1].reading.force)
-                    - self.force.desired())
-                .abs()
-                    <= self.s.settle_band
-                && (self.s.controller == Controller::ForceOnly
-                    || self.pads.iter().all(|p| {
-                        p.reading
-                            .cop
-                            .is_some_and(|c| c.norm() <= self.s.alignment.dead_zone)
-                    }));
-            settled = if ok { settled + self.dt } else { 0.0 };
-            self.send(
-                target,
-                log,
-                &q,
-                Phase::Squeeze,
-                None,
-                &mut prog,
-                progress,
-                interrupt,
-            )?;
+            settled = if self.settling() {
+                settled + self.dt
+            } else {
+                0.0
+            };
+            self.send(&q, Phase::Squeeze, None)?;
             if settled >= self.s.settle_time {
                 break;
             }
         }
-        target.grasp_established();
-        self.metrics
-            .grasp_established(self.t, target.truth().as_ref());
-        if let Some(l) = log.as_deref_mut() {
-            l.event(
-                self.t,
-                "grasped",
-                &format!("after {:.2} s", self.t - t_squeeze),
-            );
-        }
-        // Track the plan, segment by segment.
+        self.target.grasp_established();
+        let (t, squeeze, truth) = (self.t, self.t - t_squeeze, self.target.truth());
+        self.notify(|o| o.grasped(t, squeeze, truth.as_ref()));
+        Ok(())
+    }
+
+    /// Whether this period counts toward the squeeze's settle time.
+    fn settling(&self) -> bool {
+        self.force.latched()
+            && (0.5 * (self.pads[0].reading.force + self.pads[1].reading.force)
+                - self.force.desired())
+            .abs()
+                <= self.s.settle_band
+            && (self.s.controller == Controller::ForceOnly
+                || self.pads.iter().all(|p| {
+                    p.reading
+                        .cop
+                        .is_some_and(|c| c.norm() <= self.s.alignment.dead_zone)
+                }))
+    }
+
+    /// Track the plan, segment by segment.
+    fn track(&mut self) -> Result<(), RunError> {
+        let plan = self.plan;
         for (k, seg) in plan.segments.iter().enumerate() {
             let a = &plan.nodes[seg.from];
             let b = &plan.nodes[seg.to];
             let f_ref = self.s.force_override.unwrap_or(seg.force_reference);
             let m = (((b.t - a.t) * self.s.rate).ceil() as usize).max(1);
-            prog.segment = k;
+            self.progress.segment = k;
             for step in 1..=m {
                 let frac = step as f64 / m as f64;
                 let q_node = lerp(&a.q, &b.q, frac);
-                prog.plan_time = a.t + (b.t - a.t) * frac;
+                self.progress.plan_time = a.t + (b.t - a.t) * frac;
                 let box_node = interpolate_pose(&a.box_.to_isometry(), &b.box_.to_isometry(), frac);
                 self.tracked_period(
-                    target,
-                    log,
-                    &q_node,
-                    f_ref,
-                    &box_node,
+                    &NodeRef {
+                        q: &q_node,
+                        f_ref,
+                        box_pose: &box_node,
+                    },
                     Phase::Track,
-                    &mut prog,
-                    progress,
-                    interrupt,
                 )?;
             }
         }
-        // Hold at the last node.
+        Ok(())
+    }
+
+    /// Hold at the last node.
+    fn hold(&mut self) -> Result<(), RunError> {
+        let plan = self.plan;
         let last = plan.nodes.last().expect("checked");
         let box_last = last.box_.to_isometry();
         let f_last = self.s.force_override.unwrap_or(
@@ -757,54 +909,25 @@ impl<'a> Run<'a> {
                 .map(|s| s.force_reference)
                 .unwrap_or(1.0),
         );
+        let node = NodeRef {
+            q: &last.q,
+            f_ref: f_last,
+            box_pose: &box_last,
+        };
         let hold = (self.s.hold_time * self.s.rate).round() as usize;
         for _ in 0..hold {
-            self.tracked_period(
-                target,
-                log,
-                &last.q,
-                f_last,
-                &box_last,
-                Phase::Hold,
-                &mut prog,
-                progress,
-                interrupt,
-            )?;
-        }
-        if let Some(l) = log.as_deref_mut() {
-            l.event(self.t, "done", "plan complete");
+            self.tracked_period(&node, Phase::Hold)?;
         }
         Ok(())
     }
 
-    /// One tracking (or hold) period at the plan node `q_node`: the loops
-    /// with the force reference `f_ref`, the clamps, the command.
-    #[allow(clippy::too_many_arguments)]
-    fn tracked_period(
-        &mut self,
-        target: &mut dyn Target,
-        log: &mut Option<&mut RunLog>,
-        q_node: &[f64],
-        f_ref: f64,
-        box_node: &Isometry3<f64>,
-        phase: Phase,
-        prog: &mut Progress,
-        progress: &mut dyn FnMut(&Progress),
-        interrupt: &AtomicBool,
-    ) -> Result<(), ExecError> {
-        self.control_step(q_node, Some((f_ref, box_node)))?;
+    /// One tracking (or hold) period at the plan node: the loops with the
+    /// node's force reference, the clamps, the command.
+    fn tracked_period(&mut self, node: &NodeRef<'_>, phase: Phase) -> Result<(), RunError> {
+        self.control_step(node.q, Some((node.f_ref, node.box_pose)))?;
         let mut q = self.q_buf.clone();
         self.clamp(&mut q);
-        self.send(
-            target,
-            log,
-            &q,
-            phase,
-            Some(box_node),
-            prog,
-            progress,
-            interrupt,
-        )
+        self.send(&q, phase, Some(node.box_pose))
     }
 
     /// The loops for one period at `q_node`; `track` = (segment force
@@ -814,45 +937,23 @@ impl<'a> Run<'a> {
         &mut self,
         q_node: &[f64],
         track: Option<(f64, &Isometry3<f64>)>,
-    ) -> Result<(), ExecError> {
-        let fail = |e: crate::control::Error| ExecError::Failed(format!("controller: {e}"));
+    ) -> Result<(), RunError> {
         let hybrid = self.s.controller == Controller::Hybrid;
         let (fl, fr) = (self.pads[0].reading.force, self.pads[1].reading.force);
         let mut f_req = None;
         if let Some((f_ref, box_node)) = track {
             let mut f = f_ref;
-            if hybrid
-                && let (Some(cl), Some(cr)) = (self.pads[0].reading.cop, self.pads[1].reading.cop)
-            {
-                self.robot.fk(q_node, &mut self.ws).expect("checked");
-                let com = box_node * Point3::from(Vector3::from(self.plan.box_.com_offset));
-                let input = GraspInput {
-                    mass: self.plan.box_.mass,
-                    com: com.coords,
-                    gravity: GRAVITY,
-                    pads: [
-                        PadContact {
-                            pose: self.robot.pad_pose(&self.ws, Side::Left),
-                            cop: cl,
-                        },
-                        PadContact {
-                            pose: self.robot.pad_pose(&self.ws, Side::Right),
-                            cop: cr,
-                        },
-                    ],
-                };
-                if let Ok(r) = self.ls.required(&input, &self.grasp) {
-                    f_req = Some(r.force);
-                    f = f.max(r.force);
-                }
+            if hybrid && let Some(r) = self.live_requirement(q_node, box_node) {
+                f_req = Some(r);
+                f = f.max(r);
             }
             let f =
                 f.min(self.s.force_ceiling * crate::robot::config::GripLimits::REFERENCE_FRACTION);
             if (f - self.force.settings().f_d2).abs() > 1e-12 {
-                self.force.set_reference(f).map_err(fail)?;
+                self.force.set_reference(f).map_err(RunError::Controller)?;
             }
         }
-        let st = self.force.step(fl, fr).map_err(fail)?;
+        let st = self.force.step(fl, fr).map_err(RunError::Controller)?;
         self.offset += st.ds;
         let mut angles = [0.0; 2];
         if hybrid {
@@ -860,7 +961,7 @@ impl<'a> Run<'a> {
                 if let Some(c) = self.pads[i].reading.cop {
                     let a = self.aligners[i]
                         .step(&Vector2::new(c.x, c.y), &self.s.alignment)
-                        .map_err(fail)?;
+                        .map_err(RunError::Controller)?;
                     *angle = a.angle;
                     let r = Rotation3::from_matrix_unchecked(self.rel[i]);
                     self.rel[i] = *alignment::apply(&r, &a).matrix();
@@ -875,22 +976,47 @@ impl<'a> Run<'a> {
         Ok(())
     }
 
+    /// The live limit-surface requirement at the plan node from the
+    /// measured CoPs, N (None without both CoPs or when it has no
+    /// solution).
+    fn live_requirement(&mut self, q_node: &[f64], box_node: &Isometry3<f64>) -> Option<f64> {
+        let (Some(cl), Some(cr)) = (self.pads[0].reading.cop, self.pads[1].reading.cop) else {
+            return None;
+        };
+        self.robot.fk(q_node, &mut self.ws).expect("checked");
+        let com = box_node * Point3::from(Vector3::from(self.plan.box_.com_offset));
+        let input = GraspInput {
+            mass: self.plan.box_.mass,
+            com: com.coords,
+            gravity: GRAVITY,
+            pads: [
+                PadContact {
+                    pose: self.robot.pad_pose(&self.ws, Side::Left),
+                    cop: cl,
+                },
+                PadContact {
+                    pose: self.robot.pad_pose(&self.ws, Side::Right),
+                    cop: cr,
+                },
+            ],
+        };
+        self.ls.required(&input, &self.grasp).ok().map(|r| r.force)
+    }
+
     /// Take in one period's observation: the pad readings (the watchdog's
-    /// verdict is returned, not raised, so the period is logged either
-    /// way), the metrics sample, the log.
+    /// verdict is returned, not raised, so the period is reported either
+    /// way), the metrics sample, the observers.
     #[allow(clippy::type_complexity)]
     fn observe(
         &mut self,
-        target: &dyn Target,
-        log: &mut Option<&mut RunLog>,
         obs: &Observation,
         q: &[f64],
         phase: Phase,
         box_node: Option<&Isometry3<f64>>,
-    ) -> (Result<(), ExecError>, [PadReading; 2], Option<Truth>) {
+    ) -> (Result<(), Watchdog>, [PadReading; 2], Option<Truth>) {
         self.t = obs.t;
         let pads = self.read_pads(obs, true);
-        let truth = target.truth();
+        let truth = self.target.truth();
         let readings = [self.pads[0].reading, self.pads[1].reading];
         let sample = self.metrics.sample(&metrics::Period {
             t: obs.t,
@@ -901,9 +1027,15 @@ impl<'a> Run<'a> {
             truth: truth.as_ref(),
             box_node,
         });
-        if let Some(l) = log.as_deref_mut() {
-            l.period(obs, q, &sample, truth.as_ref(), &self.plan.joints);
-        }
+        let plan = self.plan;
+        let record = PeriodRecord {
+            obs,
+            command: q,
+            sample: &sample,
+            truth: truth.as_ref(),
+            joints: &plan.joints,
+        };
+        self.notify(|o| o.period(&record));
         self.samples.push(sample);
         (pads, readings, truth)
     }
@@ -913,110 +1045,117 @@ impl<'a> Run<'a> {
     /// (speed-clamped) opening command each period until the arms are
     /// there (0.01 rad, above the servos' backlash) or `retreat_time` has
     /// passed. Says what happened.
-    fn retreat(&mut self, target: &mut dyn Target, log: &mut Option<&mut RunLog>) -> String {
+    fn retreat(&mut self) -> Retreat {
         self.offset += self.s.approach_gap;
         let node = self.last_node.clone();
         if self.solve(&node).is_err() {
-            return "stopped (no opening command: tracking QP failed)".into();
+            return Retreat::NoOpening;
         }
         let open = self.q_buf.clone();
         let periods = (self.s.retreat_time * self.s.rate).ceil() as usize;
         for k in 1..=periods {
             let mut q = open.clone();
             self.clamp(&mut q);
-            if target.command(&q).is_err() {
-                return "stopped (the opening command failed)".into();
+            if self.target.command(&q).is_err() {
+                return Retreat::CommandFailed;
             }
             self.last_cmd.copy_from_slice(&q);
             self.commands.push(q.clone());
-            let obs = match target.tick(self.dt) {
+            let obs = match self.target.tick(self.dt) {
                 Ok(o) => o,
-                Err(e) => return format!("stopped while opening ({e})"),
+                Err(e) => return Retreat::TickFailed(e),
             };
-            let (pads, _, _) = self.observe(target, log, &obs, &q, Phase::Hold, None);
-            if let Err(e) = pads {
-                return format!("stopped while opening ({e})");
+            let (pads, _, _) = self.observe(&obs, &q, Phase::Hold, None);
+            if let Err(w) = pads {
+                return Retreat::Watchdog(w);
             }
             let reached = obs.q.iter().zip(&open).all(|(a, b)| (a - b).abs() <= 0.01);
             if reached {
-                return format!(
-                    "opened by {:.0} mm in {k} periods and stopped",
-                    self.s.approach_gap * 1e3
-                );
+                return Retreat::Opened {
+                    mm: self.s.approach_gap * 1e3,
+                    periods: k,
+                };
             }
         }
-        format!("opening for {:.2} s, then stopped", self.s.retreat_time)
+        Retreat::TimedOut {
+            seconds: self.s.retreat_time,
+        }
     }
 
-    /// Send `q`, wait a period, read and check; log and record.
-    #[allow(clippy::too_many_arguments)]
+    /// Send `q`, wait a period, read and check; report and record.
     fn send(
         &mut self,
-        target: &mut dyn Target,
-        log: &mut Option<&mut RunLog>,
         q: &[f64],
         phase: Phase,
         box_node: Option<&Isometry3<f64>>,
-        prog: &mut Progress,
-        progress: &mut dyn FnMut(&Progress),
-        interrupt: &AtomicBool,
-    ) -> Result<(), ExecError> {
-        if interrupt.load(Ordering::Relaxed) {
-            return Err(Self::target_err(target, TargetError::Interrupted));
+    ) -> Result<(), RunError> {
+        if self.interrupt.load(Ordering::Relaxed) {
+            return Err(self.target_err(TargetError::Interrupted));
         }
-        target.command(q).map_err(|e| Self::target_err(target, e))?;
+        self.target.command(q).map_err(|e| self.target_err(e))?;
         self.last_cmd.copy_from_slice(q);
         self.commands.push(q.to_vec());
-        let obs = target
-            .tick(self.dt)
-            .map_err(|e| Self::target_err(target, e))?;
-        let (pads, readings, truth) = self.observe(target, log, &obs, q, phase, box_node);
-        prog.phase = phase;
-        prog.t = obs.t;
-        prog.f_mean = 0.5 * (readings[0].force + readings[1].force);
-        prog.f_d = self.force.desired();
-        progress(prog);
+        let obs = self.target.tick(self.dt).map_err(|e| self.target_err(e))?;
+        let (pads, readings, truth) = self.observe(&obs, q, phase, box_node);
+        self.progress.phase = phase;
+        self.progress.t = obs.t;
+        self.progress.f_mean = 0.5 * (readings[0].force + readings[1].force);
+        self.progress.f_d = self.force.desired();
+        let progress = self.progress;
+        self.notify(|o| o.progress(&progress));
         pads?;
-        // Safety: force ceiling.
+        self.check_ceiling(&readings)?;
+        if matches!(phase, Phase::Track | Phase::Hold) {
+            self.check_box(obs.t, &readings, truth.as_ref(), box_node)?;
+        }
+        Ok(())
+    }
+
+    /// Safety: a pad force above the ceiling opens the pads and stops.
+    fn check_ceiling(&mut self, readings: &[PadReading; 2]) -> Result<(), RunError> {
         for side in Side::BOTH {
             let f = readings[side.index()].force;
             if f > self.s.force_ceiling {
-                let opened = self.retreat(target, log);
-                return Err(Self::target_err(
-                    target,
-                    TargetError::Safety(format!(
-                        "{} pad force {f:.2} N above the ceiling {:.2} N: {opened}",
-                        side.name(),
-                        self.s.force_ceiling
-                    )),
-                ));
+                let stop = self.retreat();
+                return Err(RunError::ForceCeiling {
+                    target: self.target.name().into(),
+                    side,
+                    force: f,
+                    ceiling: self.s.force_ceiling,
+                    stop,
+                });
             }
         }
-        // The box: dropped (truth) or lost (no force on either pad).
-        if matches!(phase, Phase::Track | Phase::Hold) {
-            if let (Some(tr), Some(bn)) = (&truth, box_node)
-                && tr.box_pose.translation.z < bn.translation.z - self.s.drop_distance
-            {
-                self.metrics.dropped(obs.t);
-                return Err(ExecError::Failed(format!(
-                    "box dropped at t = {:.2} s: {:.0} mm below its planned height",
-                    obs.t,
-                    (bn.translation.z - tr.box_pose.translation.z) * 1e3
-                )));
+        Ok(())
+    }
+
+    /// The box: dropped (truth) or lost (no force on either pad for 3
+    /// periods).
+    fn check_box(
+        &mut self,
+        t: f64,
+        readings: &[PadReading; 2],
+        truth: Option<&Truth>,
+        box_node: Option<&Isometry3<f64>>,
+    ) -> Result<(), RunError> {
+        if let (Some(tr), Some(bn)) = (truth, box_node)
+            && tr.box_pose.translation.z < bn.translation.z - self.s.drop_distance
+        {
+            self.notify(|o| o.dropped(t));
+            return Err(RunError::BoxDropped {
+                t,
+                below_mm: (bn.translation.z - tr.box_pose.translation.z) * 1e3,
+            });
+        }
+        let xi = self.s.force.xi;
+        if readings.iter().all(|r| r.force < xi) {
+            self.lost_ticks += 1;
+            if self.lost_ticks >= 3 {
+                self.notify(|o| o.dropped(t));
+                return Err(RunError::BoxLost { t, xi });
             }
-            let xi = self.s.force.xi;
-            if readings.iter().all(|r| r.force < xi) {
-                self.lost_ticks += 1;
-                if self.lost_ticks >= 3 {
-                    self.metrics.dropped(obs.t);
-                    return Err(ExecError::Failed(format!(
-                        "box lost at t = {:.2} s: both pad forces below {xi} N",
-                        obs.t
-                    )));
-                }
-            } else {
-                self.lost_ticks = 0;
-            }
+        } else {
+            self.lost_ticks = 0;
         }
         Ok(())
     }

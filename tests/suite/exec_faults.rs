@@ -8,7 +8,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use padgrip::exec::sim_target::{SimTarget, Support};
 use padgrip::exec::target::{Observation, Target, TargetError};
-use padgrip::exec::{self, Outcome, Settings};
+use padgrip::exec::{self, Outcome, Retreat, RunError, Settings};
 use padgrip::sim::Truth;
 
 use crate::support::repo;
@@ -97,23 +97,22 @@ fn run(
         commands_after_halt: 0,
     };
     let o = exec::execute(
-        &robot,
-        &plan,
-        &cal,
-        &settings,
-        &mut target,
-        None,
-        &mut |_| {},
-        &interrupt,
+        exec::Job {
+            robot: &robot,
+            plan: &plan,
+            calibration: &cal,
+            settings: &settings,
+        },
+        exec::RunIo::new(&mut target, &interrupt),
     )
     .unwrap();
     (o, target)
 }
 
 fn stopped(o: &Outcome, t: &Faulty, needle: &str) {
-    let e = o.error.as_deref().expect("the run must fail");
+    let e = o.error.as_ref().expect("the run must fail").to_string();
     assert!(e.contains(needle), "{e}");
-    assert_eq!(o.metrics.error.as_deref(), Some(e));
+    assert_eq!(o.metrics.error.as_deref(), Some(e.as_str()));
     assert_eq!(t.halts, vec![true], "halted once, stiffness released");
     assert_eq!(t.commands_after_halt, 0, "nothing sent after the halt");
 }
@@ -122,6 +121,11 @@ fn stopped(o: &Outcome, t: &Faulty, needle: &str) {
 fn silent_pads_trip_the_watchdog_after_three_periods() {
     let (o, t) = run(Settings::default(), 1.0, f64::INFINITY, f64::INFINITY);
     stopped(&o, &t, "watchdog");
+    assert!(
+        matches!(o.error, Some(RunError::Watchdog(_))),
+        "{:?}",
+        o.error
+    );
     // Silent from t = 1 s: the trip comes 3 periods (35 ms) later, within
     // one more period for the phase of the 80 Hz samples.
     let end = o.samples.last().unwrap().t;
@@ -148,8 +152,19 @@ fn the_force_ceiling_opens_and_stops() {
         "{}",
         trip.t
     );
-    let e = o.error.as_deref().unwrap();
+    let e = o.error.as_ref().unwrap().to_string();
     assert!(e.contains("opened by 10 mm"), "{e}");
+    assert!(
+        matches!(
+            o.error,
+            Some(RunError::ForceCeiling {
+                stop: Retreat::Opened { .. },
+                ..
+            })
+        ),
+        "{:?}",
+        o.error
+    );
     // The pads really opened: the true contact force of both pads is gone
     // by the end (ground truth, not the spiked readings).
     let end = t.inner.truth().unwrap();
@@ -164,6 +179,17 @@ fn the_force_ceiling_opens_and_stops() {
 fn ctrl_c_stops_and_releases() {
     let (o, t) = run(Settings::default(), f64::INFINITY, 2.0, f64::INFINITY);
     stopped(&o, &t, "interrupted");
+    assert!(
+        matches!(
+            o.error,
+            Some(RunError::Target {
+                source: TargetError::Interrupted,
+                ..
+            })
+        ),
+        "{:?}",
+        o.error
+    );
 }
 
 #[test]

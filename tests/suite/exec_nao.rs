@@ -71,14 +71,13 @@ fn sim_run(s: &Setup) -> (Outcome, Recording<SimTarget>) {
 /// exp1 on `target` with the default settings, no log, no interrupt.
 fn execute(s: &Setup, target: &mut dyn Target) -> Outcome {
     exec::execute(
-        &s.robot,
-        &s.plan,
-        &s.calibration,
-        &Settings::default(),
-        target,
-        None,
-        &mut |_| {},
-        &AtomicBool::new(false),
+        exec::Job {
+            robot: &s.robot,
+            plan: &s.plan,
+            calibration: &s.calibration,
+            settings: &Settings::default(),
+        },
+        exec::RunIo::new(target, &AtomicBool::new(false)),
     )
     .unwrap()
 }

@@ -26,14 +26,13 @@ fn run(plan: &str, settings: Settings, support: Support, seed: u64) -> Outcome {
         support,
     );
     exec::execute(
-        &s.robot,
-        &s.plan,
-        &s.calibration,
-        &settings,
-        &mut target,
-        None,
-        &mut |_| {},
-        &AtomicBool::new(false),
+        exec::Job {
+            robot: &s.robot,
+            plan: &s.plan,
+            calibration: &s.calibration,
+            settings: &settings,
+        },
+        exec::RunIo::new(&mut target, &AtomicBool::new(false)),
     )
     .unwrap()
 }
@@ -194,14 +193,13 @@ fn exp3_squeeze_with_a_soft_mount_stays_within_the_reference() {
         ..Settings::default()
     };
     let o = exec::execute(
-        &s.robot,
-        &s.plan,
-        &s.calibration,
-        &settings,
-        &mut target,
-        None,
-        &mut |_| {},
-        &AtomicBool::new(false),
+        exec::Job {
+            robot: &s.robot,
+            plan: &s.plan,
+            calibration: &s.calibration,
+            settings: &settings,
+        },
+        exec::RunIo::new(&mut target, &AtomicBool::new(false)),
     )
     .unwrap();
     assert!(o.error.is_none(), "{:?}", o.error);
