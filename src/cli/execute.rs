@@ -449,6 +449,9 @@ fn preflight(plan: &Plan, robot: &Robot, robot_config: &Path) -> Result<(), CliE
             &plan.inputs.robot.sha256[..plan.inputs.robot.sha256.len().min(12)]
         );
     }
+    if let Some(note) = crate::plan::twist::preflight_note(&plan.nodes) {
+        eprintln!("{note}");
+    }
     Ok(())
 }
 

@@ -358,6 +358,41 @@ fn an_accepted_twist_is_planned_and_reported_per_segment() {
     // The first segment starts at the grasp: no twist at node 1.
     let first = plan["segments"][0]["pad_twist_deg"].as_f64().unwrap();
     assert!(first < twist, "first segment {first}° vs largest {twist}°");
+    // The executor says so before any motion (a dry run moves nothing).
+    let out = padgrip()
+        .args([
+            "execute",
+            "--quiet",
+            "--target",
+            "nao",
+            "--dry-run",
+            "--robot-config",
+        ])
+        .arg(robot())
+        .arg(&r.output)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    assert!(
+        stderr.contains(&format!(
+            "note: this plan turns the right pad by {twist:.1}°"
+        )),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn a_rigid_plan_executes_without_a_twist_note() {
+    let out = padgrip()
+        .args(["execute", "--quiet", "--target", "nao", "--dry-run"])
+        .arg(root().join("plans/exp1_horizontal.plan.json"))
+        .current_dir(root())
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    assert!(!stderr.contains("turns the right pad"), "{stderr}");
 }
 
 #[test]
