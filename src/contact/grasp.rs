@@ -240,7 +240,9 @@ pub fn requirement_warm(
                 value: f64::NAN,
             });
         }
-        super::cop_inside(&format!("pads[{i}].cop"), &p.cop, settings.radius)?;
+        if !super::pressure::cop_ok(&p.cop, settings.radius) {
+            super::cop_inside(&format!("pads[{i}].cop"), &p.cop, settings.radius)?;
+        }
     }
     let n0 = input.pads[0].pose.rotation * Vector3::z();
     let n1 = input.pads[1].pose.rotation * Vector3::z();

@@ -84,7 +84,11 @@ pub fn min_normal_force_with(
     settings: &MinSettings,
 ) -> Result<MinForce, Error> {
     super::in_range("mu", mu, super::MU_RANGE)?;
-    w.validate("wrench")?;
+    // The field names are built only for an error (this runs a few hundred
+    // times per plan).
+    if !(w.fx.is_finite() && w.fy.is_finite() && w.tau.is_finite()) {
+        w.validate("wrench")?;
+    }
     let r = field.radius();
     let wz = Vector3::new(w.fx, w.fy, w.tau / r);
     let wn = wz.norm();

@@ -77,6 +77,22 @@ pub struct PressureField {
     pub(crate) repr: Repr,
 }
 
+/// Whether `cop` passes [`cop_inside`] (finite and strictly inside the
+/// pad): the check without building the field names, which only an error
+/// needs (the planner checks a few hundred CoPs per plan).
+pub(crate) fn cop_ok(cop: &Vector2<f64>, radius: f64) -> bool {
+    cop.x.is_finite() && cop.y.is_finite() && cop.norm() < radius
+}
+
+/// [`cop_inside`], naming the field only when the check fails.
+fn check_cop(field: &str, cop: &Vector2<f64>, radius: f64) -> Result<(), Error> {
+    if cop_ok(cop, radius) {
+        Ok(())
+    } else {
+        cop_inside(field, cop, radius)
+    }
+}
+
 /// Moments of the circular segment `x ≥ s` (x along n) of a disk of radius R:
 /// returns `(I0, I1, I2) = ∫ x^k dA`, k = 0, 1, 2.
 ///
@@ -125,7 +141,7 @@ impl PressureField {
     /// `|cop| ≤ R/4` so that the pressure stays non-negative.
     pub fn linear(radius: f64, cop: Vector2<f64>) -> Result<Self, Error> {
         super::in_range("radius", radius, super::RADIUS_RANGE_M)?;
-        cop_inside("cop", &cop, radius)?;
+        check_cop("cop", &cop, radius)?;
         if cop.norm() > radius / 4.0 * (1.0 + 1e-12) {
             return Err(Error::OutOfRange {
                 field: "cop".into(),
@@ -160,7 +176,7 @@ impl PressureField {
     /// `R/4 ≤ |cop| < R`.
     pub fn clipped(radius: f64, cop: Vector2<f64>) -> Result<Self, Error> {
         super::in_range("radius", radius, super::RADIUS_RANGE_M)?;
-        cop_inside("cop", &cop, radius)?;
+        check_cop("cop", &cop, radius)?;
         let d = cop.norm();
         if d < radius / 4.0 * (1.0 - 1e-12) {
             return Err(Error::OutOfRange {
@@ -205,7 +221,7 @@ impl PressureField {
     /// clipped linear beyond.
     pub fn from_cop(radius: f64, cop: Vector2<f64>) -> Result<Self, Error> {
         super::in_range("radius", radius, super::RADIUS_RANGE_M)?;
-        cop_inside("cop", &cop, radius)?;
+        check_cop("cop", &cop, radius)?;
         if cop.norm() <= radius / 4.0 {
             Self::linear(radius, cop)
         } else {

@@ -782,75 +782,68 @@ struct Kkt {
     kj: Vec<usize>,
     kv: Vec<f64>,
     n: usize,
+    /// The sparsity pattern of the factored (regularised) K, CSC.
+    colptr: Vec<usize>,
+    rowval: Vec<usize>,
 }
+
+/// Static regularisation of the KKT system's lower-right block.
+const KKT_DELTA: f64 = 1e-9;
 
 impl Kkt {
     /// Factor K for the Hessian `hess` and the equalities of `con`.
     fn new<T>(hess: &[(usize, usize, f64)], n: usize, con: &Constraints<T>) -> Option<Self> {
+        Self::factor(hess, n, con, None)
+    }
+
+    /// [`Kkt::new`], reusing `previous`'s symbolic factorisation (ordering,
+    /// elimination tree, the factor's pattern) when K has the same pattern
+    /// and elimination order: the SQP's Newton systems keep theirs between
+    /// iterations. The numerical factorisation is the same computation
+    /// either way, so the factors are identical to the last bit.
+    fn factor<T>(
+        hess: &[(usize, usize, f64)],
+        n: usize,
+        con: &Constraints<T>,
+        previous: Option<Kkt>,
+    ) -> Option<Self> {
         use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettings};
-        const DELTA: f64 = 1e-9;
         let m = con.eq.len();
         let dim = n + m;
-        // Upper triangle of K (regularised): H (+0 on its diagonal so every
-        // diagonal entry exists), Jᵀ above the −δI block.
-        let cap = hess.len() + n + 2 * m + con.eq.col.len();
-        let (mut ki, mut kj, mut kv) = (
-            Vec::with_capacity(cap),
-            Vec::with_capacity(cap),
-            Vec::with_capacity(cap),
-        );
-        for &(r, c, v) in hess {
-            ki.push(r);
-            kj.push(c);
-            kv.push(v);
-        }
-        for j in 0..n {
-            ki.push(j);
-            kj.push(j);
-            kv.push(0.0);
-        }
-        for i in 0..m {
-            for (c, v) in con.eq.entries(i) {
-                ki.push(c);
-                kj.push(n + i);
-                kv.push(v);
-            }
-            ki.push(n + i);
-            kj.push(n + i);
-            kv.push(-DELTA);
-        }
+        let (ki, kj, mut kv) = kkt_triplets(hess, n, con);
         let k = csc_from_triplets(dim, &ki, &kj, &kv);
-        // Banded elimination order instead of AMD: each row right after the
-        // last variable it touches. The collocation's rows touch one node
-        // each and its Hessian couples nodes k..k+2, so K in this order is
-        // block-banded and the factorisation costs O(N) (AMD's ordering
-        // costs more than the factorisation itself on these systems).
-        let mut keyed: Vec<(usize, usize)> = (0..m)
-            .map(|i| (con.eq.entries(i).map(|e| e.0).max().unwrap_or(0), i))
-            .collect();
-        keyed.sort_unstable();
-        let mut perm = Vec::with_capacity(dim);
-        let mut r = 0;
-        for j in 0..n {
-            perm.push(j);
-            while r < m && keyed[r].0 == j {
-                perm.push(n + keyed[r].1);
-                r += 1;
+        let perm = banded_order(n, con);
+        let ldl = match previous {
+            Some(mut p) if p.colptr == k.colptr && p.rowval == k.rowval && p.ldl.perm == perm => {
+                let all: Vec<usize> = (0..k.nzval.len()).collect();
+                p.ldl.update_values(&all, &k.nzval);
+                p.ldl.refactor().ok()?;
+                p.ldl
             }
-        }
-        let settings = QDLDLSettings {
-            Dsigns: Some((0..dim).map(|i| if i < n { 1 } else { -1 }).collect()),
-            perm: Some(perm),
-            ..QDLDLSettings::default()
+            _ => {
+                let settings = QDLDLSettings {
+                    Dsigns: Some((0..dim).map(|i| if i < n { 1 } else { -1 }).collect()),
+                    perm: Some(perm),
+                    ..QDLDLSettings::default()
+                };
+                QDLDLFactorisation::new(&k, Some(settings)).ok()?
+            }
         };
-        let ldl = QDLDLFactorisation::new(&k, Some(settings)).ok()?;
         // The refinement residual uses K without the regularisation.
         for ((r, c), v) in ki.iter().zip(&kj).zip(kv.iter_mut()) {
             if r == c && *r >= n {
                 *v = 0.0;
             }
         }
-        Some(Self { ldl, ki, kj, kv, n })
+        Some(Self {
+            ldl,
+            ki,
+            kj,
+            kv,
+            n,
+            colptr: k.colptr,
+            rowval: k.rowval,
+        })
     }
 
     /// K x into `out`, from the upper triangle.
@@ -906,6 +899,66 @@ fn solve_equality_qp<T>(
     con: &Constraints<T>,
 ) -> Option<(Vec<f64>, Vec<f64>)> {
     Kkt::new(hess, grad.len(), con)?.solve(grad, &con.eq.value)
+}
+
+/// Upper-triangle triplets of the regularised K: H (+0 on its diagonal so
+/// every diagonal entry exists), Jᵀ above the −δI block.
+fn kkt_triplets<T>(
+    hess: &[(usize, usize, f64)],
+    n: usize,
+    con: &Constraints<T>,
+) -> (Vec<usize>, Vec<usize>, Vec<f64>) {
+    let m = con.eq.len();
+    let cap = hess.len() + n + 2 * m + con.eq.col.len();
+    let (mut ki, mut kj, mut kv) = (
+        Vec::with_capacity(cap),
+        Vec::with_capacity(cap),
+        Vec::with_capacity(cap),
+    );
+    for &(r, c, v) in hess {
+        ki.push(r);
+        kj.push(c);
+        kv.push(v);
+    }
+    for j in 0..n {
+        ki.push(j);
+        kj.push(j);
+        kv.push(0.0);
+    }
+    for i in 0..m {
+        for (c, v) in con.eq.entries(i) {
+            ki.push(c);
+            kj.push(n + i);
+            kv.push(v);
+        }
+        ki.push(n + i);
+        kj.push(n + i);
+        kv.push(-KKT_DELTA);
+    }
+    (ki, kj, kv)
+}
+
+/// Banded elimination order of K instead of AMD: each row right after the
+/// last variable it touches. The collocation's rows touch one node each and
+/// its Hessian couples nodes k..k+2, so K in this order is block-banded and
+/// the factorisation costs O(N) (AMD's ordering costs more than the
+/// factorisation itself on these systems).
+fn banded_order<T>(n: usize, con: &Constraints<T>) -> Vec<usize> {
+    let m = con.eq.len();
+    let mut keyed: Vec<(usize, usize)> = (0..m)
+        .map(|i| (con.eq.entries(i).map(|e| e.0).max().unwrap_or(0), i))
+        .collect();
+    keyed.sort_unstable();
+    let mut perm = Vec::with_capacity(n + m);
+    let mut r = 0;
+    for j in 0..n {
+        perm.push(j);
+        while r < m && keyed[r].0 == j {
+            perm.push(n + keyed[r].1);
+            r += 1;
+        }
+    }
+    perm
 }
 
 /// A square CSC matrix from triplets (duplicates summed), by a counting sort
@@ -1020,6 +1073,9 @@ struct State<T> {
     hi_x: Vec<f64>,
     /// The last accepted step was an equality-only Newton step.
     last_newton: bool,
+    /// The last linearisation's Newton KKT factorisation, whose symbolic
+    /// part the next one reuses when the pattern is the same.
+    reuse: Option<Kkt>,
 }
 
 /// One linearisation: the point's cost and merit and the equality-only
@@ -1191,7 +1247,7 @@ impl<T: Copy> State<T> {
         // The Newton step does not depend on the trust radius: one KKT
         // solve per linearisation.
         let mut kkt = if near_feasible {
-            Kkt::new(&self.hess, self.x.len(), &self.con)
+            Kkt::factor(&self.hess, self.x.len(), &self.con, self.reuse.take())
         } else {
             None
         };
@@ -1562,6 +1618,7 @@ pub fn solve<T: Copy>(
         lo_x,
         hi_x,
         last_newton: false,
+        reuse: None,
     };
     let status = if n == 0 {
         // Nothing to optimise: report the constraints as they are.
@@ -1600,7 +1657,9 @@ fn run<T: Copy>(
             if lin.optimal {
                 break Search::Stationary;
             }
-            match st.search(problem, &mut lin, settings, progress) {
+            let searched = st.search(problem, &mut lin, settings, progress);
+            st.reuse = lin.kkt.take();
+            match searched {
                 Search::Accepted { improved: true } => {
                     // Keep the trust region from collapsing for the next
                     // linearisation.
