@@ -704,14 +704,18 @@ impl<'a> Collocation<'a> {
 
     /// d(q) ≥ margin for the pairs within `margin + activation` (the
     /// kinematics as [`Collocation::rows_at`] left them). Pairs whose
-    /// bounding spheres are farther apart than that cannot give a row: no
-    /// exact distance.
+    /// bounding spheres, or then whose closed-form lower bound
+    /// ([`crate::robot::collision::CollisionModel::lower_bound`]), are
+    /// farther apart than that cannot give a row: no exact distance.
     fn collision_rows(&mut self, at: &Pads, margin: f64, out: &mut Constraints) {
+        use crate::robot::collision::LOWER_BOUND_SLACK;
         let robot = self.robot;
         let reach = margin + self.setup.collision_activation;
         self.dists.clear();
         for i in 0..robot.collision.pairs().len() {
-            if self.bounds.lower(&self.ws.frames, i) <= reach {
+            if self.bounds.lower(&self.ws.frames, i) <= reach
+                && robot.collision.lower_bound(&self.ws.frames, i) <= reach + LOWER_BOUND_SLACK
+            {
                 self.dists
                     .push(robot.collision.distance(&self.ws.frames, i));
             }

@@ -5,9 +5,7 @@
 
 use nalgebra::{Isometry3, Rotation3, Translation3, UnitQuaternion, Vector2, Vector3};
 
-use super::collocation::{
-    Collocation, Constraints, Family, Grasp, Mode, PairBounds, Setup, Site, Tag,
-};
+use super::collocation::{Collocation, Constraints, Family, Grasp, Mode, Setup, Site, Tag};
 use super::file::{self, BoxInfo, FamilyViolation, Input, Inputs, Plan, Pose, SolverReport};
 use super::sqp::{self, IterationInfo, Status};
 use crate::contact::Twist;
@@ -776,7 +774,8 @@ struct SegmentChecker<'a> {
     robot: &'a Robot,
     /// The legs' rows without the collision rows (checked exactly here).
     rows: Collocation<'a>,
-    bounds: PairBounds,
+    /// Pairs by lower bound (a buffer of [`closest_distance`]).
+    order: Vec<(f64, usize)>,
     grasp: GraspSettings,
     /// The start's left pad and box orientations (the box pose at a
     /// configuration follows the left pad).
@@ -808,7 +807,7 @@ impl<'a> SegmentChecker<'a> {
             task,
             robot,
             rows: Collocation::new(robot, setup),
-            bounds: PairBounds::new(robot),
+            order: Vec::new(),
             grasp,
             rot_left: start.rot_left,
             rot_box: start.rot_box,
@@ -876,10 +875,9 @@ impl<'a> SegmentChecker<'a> {
         })
     }
 
-    /// The checks at configuration q of segment k: at a node (`node`) every
-    /// pair exactly; between them a pair whose lower bound is not below
-    /// `segment_min` (the segment's smallest distance so far) cannot lower
-    /// it.
+    /// The checks at configuration q of segment k: at a node (`node`) the
+    /// smallest distance over all pairs; between them only a distance below
+    /// `segment_min` (the segment's smallest so far) matters.
     fn sample(
         &mut self,
         k: usize,
@@ -899,12 +897,8 @@ impl<'a> SegmentChecker<'a> {
             paper: 0.0,
         };
         if task.constraints.collision {
-            for i in 0..robot.collision.pairs().len() {
-                if node || self.bounds.lower(&ws.frames, i) < segment_min.min(sample.min_d) {
-                    let d = robot.collision.distance(&ws.frames, i);
-                    sample.min_d = sample.min_d.min(d.distance);
-                }
-            }
+            let above = if node { f64::INFINITY } else { segment_min };
+            sample.min_d = closest_distance(robot, &ws.frames, above, &mut self.order);
         }
         for (tag, v) in self.c.violations() {
             if v > sample.worst.0 {
@@ -939,6 +933,34 @@ impl<'a> SegmentChecker<'a> {
         sample.paper = r.squeeze.cop_line.unwrap_or(r.squeeze.uniform_line);
         Ok(sample)
     }
+}
+
+/// The smallest signed distance of the checked pairs at `frames` (∞ when
+/// none is computed), exact whenever it is below `above`: pairs are visited
+/// by their lower bounds, smallest first, and the search stops at the first
+/// bound that clears both `above` and the smallest distance found (the
+/// remaining pairs cannot be closer). Every pair that is closest, or closer
+/// than `above`, is computed exactly, so the result is the same as from
+/// computing all pairs (where it matters: below `above`).
+fn closest_distance(
+    robot: &Robot,
+    frames: &crate::robot::Frames,
+    above: f64,
+    order: &mut Vec<(f64, usize)>,
+) -> f64 {
+    use crate::robot::collision::LOWER_BOUND_SLACK;
+    let model = &robot.collision;
+    order.clear();
+    order.extend((0..model.pairs().len()).map(|i| (model.lower_bound(frames, i), i)));
+    order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+    let mut min_d = f64::INFINITY;
+    for &(lower, i) in order.iter() {
+        if lower > above.min(min_d) + LOWER_BOUND_SLACK {
+            break;
+        }
+        min_d = min_d.min(model.distance(frames, i).distance);
+    }
+    min_d
 }
 
 /// Stage 5: the node times, s: each segment as long as its slowest joint

@@ -28,6 +28,52 @@ struct Compiled {
     local: Isometry3<f64>,
     /// Bounding sphere (centre in the link frame, radius) for culling.
     bound: (Point3<f64>, f64),
+    /// The shape in closed form for point distances (lower bounds).
+    solid: Solid,
+}
+
+/// A shape in its link frame, for the distance from a point to it.
+#[derive(Debug, Clone, Copy)]
+enum Solid {
+    /// Core segment and radius (a sphere has a zero-length core).
+    Capsule(Point3<f64>, Point3<f64>, f64),
+    /// Pose in the link frame and half extents.
+    Cuboid(Isometry3<f64>, Vector3<f64>),
+    /// Pose in the link frame (axis along its z), radius, half length.
+    Cylinder(Isometry3<f64>, f64, f64),
+}
+
+impl Solid {
+    /// Distance from `p` (link frame) to the solid, 0 inside.
+    fn point_distance(&self, p: &Point3<f64>) -> f64 {
+        match self {
+            Solid::Capsule(a, b, r) => {
+                let ab = b - a;
+                let l2 = ab.norm_squared();
+                let t = if l2 > 0.0 {
+                    ((p - a).dot(&ab) / l2).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                ((p - (a + ab * t)).norm() - r).max(0.0)
+            }
+            Solid::Cuboid(pose, half) => {
+                let l = pose.inverse_transform_point(p);
+                Vector3::new(
+                    (l.x.abs() - half.x).max(0.0),
+                    (l.y.abs() - half.y).max(0.0),
+                    (l.z.abs() - half.z).max(0.0),
+                )
+                .norm()
+            }
+            Solid::Cylinder(pose, r, hl) => {
+                let l = pose.inverse_transform_point(p);
+                let radial = (l.x.hypot(l.y) - r).max(0.0);
+                let axial = (l.z.abs() - hl).max(0.0);
+                radial.hypot(axial)
+            }
+        }
+    }
 }
 
 impl std::fmt::Debug for Compiled {
@@ -50,6 +96,16 @@ fn compile(shape: &Shape) -> Option<Compiled> {
         } => (pose * Point3::origin(), radius.hypot(*half_length)),
         Shape::Mesh { .. } => return None,
     };
+    let solid = match shape {
+        Shape::Capsule { a, b, radius } => Solid::Capsule(*a, *b, *radius),
+        Shape::Cuboid { pose, half_extents } => Solid::Cuboid(*pose, *half_extents),
+        Shape::Cylinder {
+            pose,
+            radius,
+            half_length,
+        } => Solid::Cylinder(*pose, *radius, *half_length),
+        Shape::Mesh { .. } => return None,
+    };
     Some(match shape {
         Shape::Capsule { a, b, radius } => Compiled {
             capsule: Some((*a, *b, *radius)),
@@ -68,12 +124,14 @@ fn compile(shape: &Shape) -> Option<Compiled> {
                 Isometry3::identity()
             },
             bound,
+            solid,
         },
         Shape::Cuboid { pose, half_extents } => Compiled {
             capsule: None,
             parry: Box::new(Cuboid::new(to_parry_vec(half_extents))),
             local: *pose,
             bound,
+            solid,
         },
         Shape::Cylinder {
             pose,
@@ -86,6 +144,7 @@ fn compile(shape: &Shape) -> Option<Compiled> {
             local: pose
                 * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2),
             bound,
+            solid,
         },
         Shape::Mesh { .. } => return None,
     })
@@ -104,6 +163,11 @@ struct Body {
     link: usize,
     shape: Compiled,
 }
+
+/// Slack on [`CollisionModel::lower_bound`] when it prunes exact queries:
+/// a pair is skipped only when its bound clears the threshold by this much,
+/// far above the round-off of the exact distances (1 nm).
+pub const LOWER_BOUND_SLACK: f64 = 1e-9;
 
 /// A checked pair of links.
 #[derive(Debug, Clone)]
@@ -219,6 +283,40 @@ impl CollisionModel {
             point_b: d.2,
             normal: d.3,
         }
+    }
+
+    /// A lower bound on pair `index`'s signed distance at the link poses
+    /// `frames`, far cheaper than [`CollisionModel::distance`] and much
+    /// tighter than bounding spheres: per shape pair, the distance from one
+    /// shape (in closed form) to the other's bounding-sphere centre minus
+    /// that sphere's radius, the larger of the two ways, when positive
+    /// (then the shapes are apart by at least that much); otherwise the
+    /// bounding spheres' gap (always a bound, penetrating or not).
+    pub fn lower_bound(&self, frames: &Frames, index: usize) -> f64 {
+        let mut best = f64::INFINITY;
+        for &(i, j) in &self.pairs[index].bodies {
+            let (a, b) = (&self.bodies[i], &self.bodies[j]);
+            let (pa, pb) = (&frames.poses[a.link], &frames.poses[b.link]);
+            let ca = pa * a.shape.bound.0;
+            let cb = pb * b.shape.bound.0;
+            let spheres = (cb - ca).norm() - a.shape.bound.1 - b.shape.bound.1;
+            let a_to_cb = a
+                .shape
+                .solid
+                .point_distance(&pa.inverse_transform_point(&cb));
+            let b_to_ca = b
+                .shape
+                .solid
+                .point_distance(&pb.inverse_transform_point(&ca));
+            let one_way = (a_to_cb - b.shape.bound.1).max(b_to_ca - a.shape.bound.1);
+            let bound = if one_way > 0.0 {
+                one_way.max(spheres)
+            } else {
+                spheres
+            };
+            best = best.min(bound);
+        }
+        best
     }
 
     /// Gradient of a pair's signed distance with respect to q, written into
