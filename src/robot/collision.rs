@@ -471,3 +471,45 @@ fn fallback_normal(d1: &Vector3<f64>, d2: &Vector3<f64>) -> Vector3<f64> {
     };
     base.cross(&axis).normalize()
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::robot::Robot;
+
+    /// The pruning bound never exceeds the exact distance (separated or
+    /// penetrating), over random configurations within the joint limits.
+    #[test]
+    fn lower_bound_never_exceeds_the_distance() {
+        let robot = Robot::load(std::path::Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/robots/nao.yaml"
+        )))
+        .unwrap();
+        let mut ws = robot.workspace();
+        let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut unit = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut pruned, mut penetrating) = (0, 0);
+        for _ in 0..400 {
+            let q: Vec<f64> = (0..robot.dof())
+                .map(|j| robot.lower[j] + (robot.upper[j] - robot.lower[j]) * unit())
+                .collect();
+            robot.fk(&q, &mut ws).unwrap();
+            for i in 0..robot.collision.pairs().len() {
+                let d = robot.collision.distance(&ws.frames, i).distance;
+                let b = robot.collision.lower_bound(&ws.frames, i);
+                assert!(b <= d + 1e-12, "pair {i}: bound {b} > distance {d}");
+                pruned += usize::from(b > 0.0);
+                penetrating += usize::from(d < 0.0);
+            }
+        }
+        // The bound is informative (positive for most separated pairs), and
+        // the sample includes penetrating pairs.
+        assert!(pruned > 400 * 27 / 2, "positive bounds: {pruned}");
+        assert!(penetrating > 0);
+    }
+}
