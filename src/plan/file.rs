@@ -253,20 +253,36 @@ pub enum Seal {
 impl Plan {
     /// Pretty JSON with a trailing newline (the file's exact bytes), sealed:
     /// the last field is the SHA-256 of the same JSON without it.
+    ///
+    /// The body is serialised once: `body_sha256` is the object's last
+    /// field, so the sealed text is the body's with that member inserted
+    /// before the closing brace, exactly as serde_json's pretty printer
+    /// writes it (a test compares the two).
     pub fn to_json(&self) -> String {
-        let mut sealed = self.clone();
-        sealed.body_sha256 = Some(self.body_digest());
-        let mut s = serde_json::to_string_pretty(&sealed).expect("plans serialise");
-        s.push('\n');
+        let body = self.body_json();
+        let digest = crate::digest::sha256_hex(body.as_bytes());
+        let close = body.rfind("\n}").expect("a JSON object ends with a brace");
+        let mut s = String::with_capacity(body.len() + 100);
+        s.push_str(&body[..close]);
+        s.push_str(",\n  \"body_sha256\": \"");
+        s.push_str(&digest);
+        s.push_str("\"\n}\n");
         s
+    }
+
+    /// The plan's canonical JSON without its seal.
+    fn body_json(&self) -> String {
+        if self.body_sha256.is_none() {
+            return serde_json::to_string_pretty(self).expect("plans serialise");
+        }
+        let mut body = self.clone();
+        body.body_sha256 = None;
+        serde_json::to_string_pretty(&body).expect("plans serialise")
     }
 
     /// SHA-256 (hex) of the canonical JSON of the plan without its seal.
     pub fn body_digest(&self) -> String {
-        let mut body = self.clone();
-        body.body_sha256 = None;
-        let s = serde_json::to_string_pretty(&body).expect("plans serialise");
-        crate::digest::sha256_hex(s.as_bytes())
+        crate::digest::sha256_hex(self.body_json().as_bytes())
     }
 
     /// Read a plan, checking the format version, its seal and the node

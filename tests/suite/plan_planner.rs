@@ -244,3 +244,33 @@ mod pad_twist {
         );
     }
 }
+
+#[test]
+fn to_json_is_serdes_pretty_sealed_plan_byte_for_byte() {
+    // `Plan::to_json` splices the seal into the body's text instead of
+    // serialising twice: it must give what serde_json writes for the sealed
+    // plan, for every bundled plan as committed and with a `run` section.
+    for name in [
+        "exp1_horizontal",
+        "exp2_vertical",
+        "exp3_lift_vertical",
+        "exp4_lift_tilted",
+    ] {
+        let path = root().join("plans").join(format!("{name}.plan.json"));
+        let plan = Plan::load(&path).unwrap();
+        assert_eq!(
+            plan.to_json(),
+            std::fs::read_to_string(&path).unwrap(),
+            "{name}"
+        );
+    }
+    let t = task::load(&root().join("tasks/exp3_lift_vertical.yaml")).unwrap();
+    let robot = Robot::load(&t.robot_path()).unwrap();
+    let timed = Options { timings: true };
+    let plan = planner::plan(&t, &robot, &timed, |_| {}).unwrap();
+    assert!(plan.run.is_some());
+    let mut sealed = plan.clone();
+    sealed.body_sha256 = Some(plan.body_digest());
+    let reference = serde_json::to_string_pretty(&sealed).unwrap() + "\n";
+    assert_eq!(plan.to_json(), reference);
+}
