@@ -234,108 +234,8 @@ fn heldout_table(scores: &[Option<PadScore>; 2]) -> String {
     s
 }
 
-/// Mean of `f` over the samples of each (weight, hole) placement, with the
-/// placement's distance from the pad centre, mm: (distance, mean).
-fn per_placement(
-    samples: &[crate::sensing::calibrate::Evaluated],
-    f: impl Fn(&crate::sensing::calibrate::Evaluated) -> f64,
-) -> Vec<[f64; 2]> {
-    let mut m: std::collections::BTreeMap<(i64, i64, i64), (f64, f64, usize)> =
-        std::collections::BTreeMap::new();
-    for s in samples {
-        let key = (
-            (s.weight_kg * 1e6).round() as i64,
-            (s.truth.x * 1e7).round() as i64,
-            (s.truth.y * 1e7).round() as i64,
-        );
-        let e = m.entry(key).or_insert((s.truth.norm() * 1e3, 0.0, 0));
-        e.1 += f(s);
-        e.2 += 1;
-    }
-    m.into_values().map(|(d, v, n)| [d, v / n as f64]).collect()
-}
-
-/// Points drawn as dots (a NaN between every two).
-fn dots(points: Vec<[f64; 2]>) -> Vec<[f64; 2]> {
-    let mut out = Vec::with_capacity(2 * points.len());
-    for p in points {
-        out.push(p);
-        out.push([f64::NAN, f64::NAN]);
-    }
-    out
-}
-
-/// PNG: per pad, the CoP error of each placement (mean over its samples)
-/// against the load's distance from the pad centre: raw (red) and
-/// corrected (blue) on the session, corrected on the held-out recording
-/// (green), with the mean errors as dashed lines.
-pub fn error_png(
-    fit: &CalibrationFit,
-    heldout: Option<&[Option<PadScore>; 2]>,
-) -> Result<Vec<u8>, crate::plot::PlotError> {
-    use crate::plot::{Chart, Series};
-    let err = |s: &crate::sensing::calibrate::Evaluated, p: &nalgebra::Vector2<f64>| {
-        (p - s.truth).norm() * 1e3
-    };
-    let mut charts = Vec::new();
-    for side in Side::BOTH {
-        let pf = fit.pad(side);
-        let r = &pf.report;
-        let loho = r
-            .cop_loho_mae_mm
-            .map_or(String::new(), |v| format!(", LOHO {v:.2}"));
-        let mut series = vec![
-            Series {
-                label: format!("raw, session (mean {:.2})", r.cop_measured_mae_mm),
-                points: dots(per_placement(&pf.samples, |s| err(s, &s.measured))),
-                color: [214, 39, 40],
-                dashed: false,
-            },
-            Series {
-                label: format!(
-                    "corrected, session (mean {:.2}{loho})",
-                    r.cop_corrected_mae_mm
-                ),
-                points: dots(per_placement(&pf.samples, |s| err(s, &s.corrected))),
-                color: [31, 119, 180],
-                dashed: false,
-            },
-        ];
-        if let Some(Some(h)) = heldout.map(|h| &h[side.index()]) {
-            series.push(Series {
-                label: format!("raw, held out (mean {:.2})", h.report.cop_measured_mae_mm),
-                points: dots(per_placement(&h.samples, |s| err(s, &s.measured))),
-                color: [255, 160, 60],
-                dashed: false,
-            });
-            series.push(Series {
-                label: format!(
-                    "corrected, held out (mean {:.2})",
-                    h.report.cop_corrected_mae_mm
-                ),
-                points: dots(per_placement(&h.samples, |s| err(s, &s.corrected))),
-                color: [44, 160, 44],
-                dashed: false,
-            });
-        }
-        let top = series
-            .iter()
-            .flat_map(|s| s.points.iter().map(|p| p[1]))
-            .filter(|v| v.is_finite())
-            .fold(1.0, f64::max);
-        charts.push(Chart {
-            title: format!("{} pad: CoP error per placement (mm)", side.name()),
-            x_label: "distance of the load from the pad centre (mm)".into(),
-            y_label: "CoP error (mm)".into(),
-            series,
-            y_range: Some((0.0, 1.15 * top)),
-            ..Chart::default()
-        });
-    }
-    crate::plot::stack_png(&charts, 1000, 420)
-}
-
-/// Render the plot by the file's extension.
+/// Render the plot by the file's extension: the CoP maps as SVG, the CoP
+/// error charts as PNG.
 fn render_plot(
     path: &Path,
     fit: &CalibrationFit,
@@ -345,14 +245,24 @@ fn render_plot(
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
-    match ext.as_deref() {
-        Some("svg") => Ok(plot::svg_with_heldout(fit, fit.geometry.radius, heldout).into_bytes()),
-        Some("png") => error_png(fit, heldout).map_err(CliError::job),
-        _ => Err(CliError::input(format!(
-            "--plot {}: the file must end in .svg or .png",
-            path.display()
-        ))),
-    }
+    let bytes = match ext.as_deref() {
+        Some("svg") => {
+            let (w, h) = plot::COP_MAP_SIZE;
+            let charts = plot::cop_maps(fit, fit.geometry.radius, heldout);
+            crate::plot::stack_svg(&charts, w, h).map(String::into_bytes)
+        }
+        Some("png") => {
+            let (w, h) = plot::ERROR_CHART_SIZE;
+            crate::plot::stack_png(&plot::error_charts(fit, heldout), w, h)
+        }
+        _ => {
+            return Err(CliError::input(format!(
+                "--plot {}: the file must end in .svg or .png",
+                path.display()
+            )));
+        }
+    };
+    bytes.map_err(CliError::job)
 }
 
 pub fn run(a: Args) -> Result<(), CliError> {

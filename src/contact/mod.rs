@@ -46,11 +46,12 @@
 //!   edge contact.
 //! * [`grasp::requirement`]: the two-pad requirement used by the planner and
 //!   the executor.
-//! * [`plot`]: the f_x = 0 slice of the limit surface and the control lines.
+//! * [`limit_curve`]: the f_x = 0 slice of the limit surface, the control
+//!   lines against it ([`limit_curve::analyse`]) and its chart.
 
 pub mod grasp;
+pub mod limit_curve;
 pub mod minimum;
-pub mod plot;
 pub mod pressure;
 pub mod rules;
 pub mod wrench;

@@ -7,8 +7,9 @@
 //! Apache-2.0).
 //!
 //! Each glyph is 8 rows, top to bottom; in a row, bit 4 is the leftmost of the
-//! 5 columns. Characters outside 32..=126 are drawn as a hollow box
-//! ([`MISSING`]).
+//! 5 columns. Besides 32..=126 there are the few glyphs of [`EXTRA`]
+//! (μ τ · →, drawn the same way); other characters are drawn as a hollow
+//! box ([`MISSING`]).
 
 /// Glyph width in font pixels.
 pub const WIDTH: u32 = 5;
@@ -22,15 +23,29 @@ pub const MISSING: [u8; 8] = [
     0b11111, 0b10001, 0b10001, 0b10001, 0b10001, 0b10001, 0b11111, 0b00000,
 ];
 
-/// The rows of `c`'s glyph ([`MISSING`] outside printable ASCII).
+/// The rows of `c`'s glyph ([`MISSING`] outside printable ASCII and
+/// [`EXTRA`]).
 pub fn glyph(c: char) -> &'static [u8; 8] {
     let code = c as u32;
     if (32..=126).contains(&code) {
         &GLYPHS[(code - 32) as usize]
     } else {
-        &MISSING
+        EXTRA
+            .iter()
+            .find(|(e, _)| *e == c)
+            .map_or(&MISSING, |(_, g)| g)
     }
 }
+
+/// The few non-ASCII characters the crate's chart texts use: μ, τ, the
+/// middle dot of "N·mm" and the arrow →.
+#[rustfmt::skip]
+pub static EXTRA: [(char, [u8; 8]); 4] = [
+    ('μ', [0b00000, 0b00000, 0b10001, 0b10001, 0b10001, 0b10011, 0b11101, 0b10000]),
+    ('τ', [0b00000, 0b00000, 0b11111, 0b00100, 0b00100, 0b00100, 0b00011, 0b00000]),
+    ('·', [0b00000, 0b00000, 0b00000, 0b01100, 0b01100, 0b00000, 0b00000, 0b00000]),
+    ('→', [0b00000, 0b00100, 0b00010, 0b11111, 0b00010, 0b00100, 0b00000, 0b00000]),
+];
 
 /// Width in font pixels of `text` on one line (no trailing gap column).
 pub fn text_width(text: &str) -> u32 {
@@ -248,10 +263,17 @@ mod tests {
                 assert!(g.iter().any(|r| *r != 0), "glyph {} empty", i + 32);
             }
         }
-        for (i, a) in GLYPHS.iter().enumerate() {
-            for (j, b) in GLYPHS.iter().enumerate().skip(i + 1) {
-                assert_ne!(a, b, "glyphs {} and {} equal", i + 32, j + 32);
+        let all: Vec<&[u8; 8]> = GLYPHS.iter().chain(EXTRA.iter().map(|(_, g)| g)).collect();
+        for (i, a) in all.iter().enumerate() {
+            assert!(a.iter().all(|r| *r < 32), "glyph {i} wider than 5");
+            for (j, b) in all.iter().enumerate().skip(i + 1) {
+                assert_ne!(
+                    a, b,
+                    "glyphs {i} and {j} equal (index in GLYPHS then EXTRA)"
+                );
             }
         }
+        assert_eq!(glyph('τ'), &EXTRA[1].1);
+        assert_eq!(glyph('é'), &MISSING);
     }
 }

@@ -1,37 +1,46 @@
-//! Line charts as PNG, for the paper-style figures of a run (normal force
-//! against time, CoP distance against time, …).
+//! Charts as PNG or SVG from one scene description: the paper-style
+//! figures of a run (normal force against time, CoP distance against time,
+//! …), the limit-curve slice of `contact` and the CoP maps of `sensing`.
+//! The domain modules build a [`Chart`] (data, colours, labels); this module
+//! is the only one that turns it into pixels or SVG text.
 //!
 //! A [`Chart`] draws, on a white background: light horizontal [`Band`]s
 //! (e.g. the region under a CoP distance threshold), a 1 px light grid at
-//! the tick positions, the data [`Series`] as 2 px anti-aliased lines (solid
-//! or dashed, clipped to the plot area; a non-finite point breaks the line,
-//! and a finite point with no finite neighbour is drawn as a dot), dashed
-//! [`HLine`] reference lines with a short label at their right end, the plot
-//! frame with outward ticks and tick numbers, the title (centred on top), the
-//! y-axis label (horizontal, above the y axis, so no rotated text is needed),
-//! the x-axis label (centred under the tick numbers), and a legend box with a
-//! line sample and the label of every series whose label is not empty. The
-//! legend goes into the corner of the plot area that covers the fewest data
-//! points. [`stack_png`] puts several charts above each other in one image,
-//! with their plot areas aligned.
+//! the tick positions, optional grey zero lines ([`Chart::zero_lines`]),
+//! dashed [`HLine`] reference lines with a short label at their right end,
+//! [`Ellipse`] outlines, the data [`Series`] as 2 px anti-aliased lines
+//! (solid or dashed, clipped to the plot area; a non-finite point breaks the
+//! line, and a finite point with no finite neighbour is drawn as a dot), the
+//! [`Scatter`] marker sets (circles, squares, triangles, crosses; filled or
+//! outlined), the plot frame with outward ticks and tick numbers, the title
+//! (centred on top), the y-axis label (horizontal, above the y axis, so no
+//! rotated text is needed), the x-axis label (centred under the tick
+//! numbers), and a legend box with a line or marker sample and the label of
+//! every series and marker set whose label is not empty. The legend goes
+//! into the corner of the plot area that covers the fewest data points.
+//! [`stack_png`] puts several charts above each other in one image, with
+//! their plot areas aligned; [`stack_svg`] does the same as SVG.
 //!
-//! Axis ranges are either given or taken from the data (series points with
-//! both coordinates finite; for y also the finite band edges and reference
-//! lines), widened by 5 % on each side and rounded outwards to a fine
-//! 1-2-5 step. Ticks are 1, 2 or 5 × 10^k ([`nice_ticks`]); tick numbers get
-//! the fixed number of decimals that the step needs (scientific notation
-//! for magnitudes ≥ 10⁶ or steps < 10⁻⁶).
+//! Axis ranges are either given or taken from the data (series and marker
+//! points with both coordinates finite, ellipse extents; for y also the
+//! finite band edges and reference lines), widened by 5 % on each side and
+//! rounded outwards to a fine 1-2-5 step; [`Chart::equal_aspect`] then widens
+//! one of them so a data unit is as long on both axes. Ticks are 1, 2 or
+//! 5 × 10^k ([`nice_ticks`]); tick numbers get the fixed number of decimals
+//! that the step needs (scientific notation for magnitudes ≥ 10⁶ or steps
+//! < 10⁻⁶).
 //!
 //! Text uses the bitmap font of [`font`] (hand-drawn for this crate, 5 × 8
-//! font pixels, ASCII 32..=126, others drawn as a hollow box), scaled × 2
-//! and written as solid pixels, so text is crisp and its pixels are exactly
-//! the glyph bits. Output is tiny-skia's PNG encoding; the same input always
-//! gives the same bytes.
+//! font pixels, ASCII 32..=126 and μ τ · →, others drawn as a hollow box),
+//! scaled × 2 and written as solid pixels, so text is crisp and its pixels
+//! are exactly the glyph bits. Output is tiny-skia's PNG encoding; the same
+//! input always gives the same bytes (PNG and SVG alike).
 //!
 //! Coordinates: pixel x grows to the right, pixel y downwards; data y grows
 //! upwards.
 
 pub mod font;
+mod shapes;
 mod svg;
 
 pub use svg::stack_svg;
@@ -74,6 +83,63 @@ pub struct HLine {
     pub color: [u8; 3],
 }
 
+/// The shape of a scatter marker.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum MarkerShape {
+    #[default]
+    Circle,
+    Square,
+    /// Pointing up.
+    Triangle,
+    /// An × (never filled).
+    Cross,
+}
+
+/// How a scatter point is drawn: `size` is the half-width in pixels
+/// (a circle's radius); an unfilled marker is its outline,
+/// [`MARKER_LINE`] px wide.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Marker {
+    pub shape: MarkerShape,
+    pub size: f32,
+    pub filled: bool,
+}
+
+impl Default for Marker {
+    fn default() -> Self {
+        Marker {
+            shape: MarkerShape::Circle,
+            size: 4.0,
+            filled: true,
+        }
+    }
+}
+
+/// A set of markers, one per finite point (non-finite points are skipped),
+/// drawn over the lines. In the legend (when `label` is not empty) with its
+/// marker as the sample; a labelled set without points is a legend entry
+/// only (e.g. a key for the marker shapes).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Scatter {
+    pub label: String,
+    /// `[x, y]` in data units.
+    pub points: Vec<[f64; 2]>,
+    pub color: [u8; 3],
+    pub marker: Marker,
+}
+
+/// An axis-aligned ellipse outline in data units (a circle when the radii
+/// are equal and the chart has [`Chart::equal_aspect`]), 1 px wide, solid or
+/// dashed, clipped to the plot area; its extent counts for the axis ranges.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Ellipse {
+    pub center: [f64; 2],
+    /// Semi-axes along x and y, data units, both > 0 (else not drawn).
+    pub radii: [f64; 2],
+    pub color: [u8; 3],
+    pub dashed: bool,
+}
+
 /// A line chart. `Chart::default()` is empty; fill in what is needed.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Chart {
@@ -87,6 +153,16 @@ pub struct Chart {
     pub x_range: Option<(f64, f64)>,
     /// `(lo, hi)` with `lo < hi`, both finite; `None` = from the data.
     pub y_range: Option<(f64, f64)>,
+    /// Marker sets, drawn over the series.
+    pub scatter: Vec<Scatter>,
+    /// Ellipse outlines, drawn under the series.
+    pub ellipses: Vec<Ellipse>,
+    /// One data unit is as long on x as on y: the axis with the smaller
+    /// pixels-per-unit keeps its range, the other one is widened about its
+    /// centre to fill the plot area.
+    pub equal_aspect: bool,
+    /// Solid grey lines at x = 0 and y = 0 where they fall inside the ranges.
+    pub zero_lines: bool,
 }
 
 /// Why a chart could not be drawn.
@@ -161,6 +237,9 @@ const LEGEND_BORDER: [u8; 3] = [150, 150, 150];
 const BAND_ALPHA: f32 = 0.22;
 const DATA_WIDTH: f32 = 2.0;
 const DASH: [f32; 2] = [8.0, 5.0];
+const ZERO_LINE: [u8; 3] = [136, 136, 136];
+/// Outline width of unfilled markers and ellipses' line width, px.
+pub const MARKER_LINE: f32 = 1.5;
 
 /// "Nice" tick positions (1, 2, 5 × 10^k steps) covering `[lo, hi]` with
 /// about `target` ticks: the first tick is ≤ `lo`, the last ≥ `hi`, and the
@@ -336,8 +415,43 @@ fn auto_range(min: f64, max: f64) -> Option<(f64, f64)> {
     (hi > lo && lo.is_finite() && hi.is_finite()).then_some((lo, hi))
 }
 
+/// One legend row: its text, colour and sample.
+struct LegendEntry<'a> {
+    label: &'a str,
+    color: [u8; 3],
+    sample: Sample,
+}
+
+/// A legend row's sample: a line piece or a marker.
+#[derive(Clone, Copy)]
+enum Sample {
+    Line { dashed: bool },
+    Mark(Marker),
+}
+
 /// An axis range `(lo, hi)` in data units.
 type Range = (f64, f64);
+
+/// `(x, y)` widened so that a data unit has the same length in pixels on
+/// both axes of a `pw × ph` plot area: the axis with more units per pixel
+/// keeps its range, the other grows about its centre.
+fn equal_aspect(x: Range, y: Range, pw: u32, ph: u32) -> (Range, Range) {
+    let u = ((x.1 - x.0) / pw as f64).max((y.1 - y.0) / ph as f64);
+    let grow = |r: Range, px: u32| {
+        let (c, h) = ((r.0 + r.1) / 2.0, u * px as f64 / 2.0);
+        if h > (r.1 - r.0) / 2.0 {
+            (c - h, c + h)
+        } else {
+            r
+        }
+    };
+    (grow(x, pw), grow(y, ph))
+}
+
+/// An ellipse with finite centre and positive finite radii.
+fn ellipse_ok(e: &Ellipse) -> bool {
+    e.center.iter().all(|v| v.is_finite()) && e.radii.iter().all(|r| r.is_finite() && *r > 0.0)
+}
 
 /// Everything about where things go, for one chart at one size.
 struct Layout {
@@ -412,6 +526,7 @@ impl Chart {
             self.series
                 .iter()
                 .flat_map(|s| s.points.iter())
+                .chain(self.scatter.iter().flat_map(|s| s.points.iter()))
                 .filter(|p| p[0].is_finite() && p[1].is_finite())
         };
         if finite().next().is_none() {
@@ -437,6 +552,12 @@ impl Chart {
             .filter(|z| z.is_finite())
         {
             ext(&mut ye, z);
+        }
+        for e in self.ellipses.iter().filter(|e| ellipse_ok(e)) {
+            ext(&mut xe, e.center[0] - e.radii[0]);
+            ext(&mut xe, e.center[0] + e.radii[0]);
+            ext(&mut ye, e.center[1] - e.radii[1]);
+            ext(&mut ye, e.center[1] + e.radii[1]);
         }
         let resolve = |axis, given: Option<(f64, f64)>, ext: (f64, f64)| match given {
             Some(r) if r.0.is_finite() && r.1.is_finite() && r.0 < r.1 => Ok(r),
@@ -482,15 +603,25 @@ impl Chart {
         }
     }
 
-    /// Left margin this chart needs at this height.
-    fn needed_left(&self, height: u32) -> Result<u32, PlotError> {
-        let (_, y) = self.ranges()?;
+    /// Left margin this chart needs at this size (the width matters only
+    /// with [`Chart::equal_aspect`], which may widen the y range).
+    fn needed_left(&self, width: u32, height: u32) -> Result<u32, PlotError> {
+        let (x, y) = self.ranges()?;
         let ph = height
             .saturating_sub(MARGIN_TOP + MARGIN_BOTTOM)
             .max(MIN_PLOT);
-        let (_, labels) = Self::y_axis(y, ph);
-        let widest = labels.iter().map(|s| text_px(s)).max().unwrap_or(0);
-        Ok((PAD + widest + 4 + TICK_LEN).max(40))
+        let for_range = |y: Range| {
+            let (_, labels) = Self::y_axis(y, ph);
+            let widest = labels.iter().map(|s| text_px(s)).max().unwrap_or(0);
+            (PAD + widest + 4 + TICK_LEN).max(40)
+        };
+        let left = for_range(y);
+        if !self.equal_aspect {
+            return Ok(left);
+        }
+        let pw = width.saturating_sub(left + MARGIN_RIGHT).max(MIN_PLOT);
+        let (_, y) = equal_aspect(x, y, pw, ph);
+        Ok(left.max(for_range(y)))
     }
 
     fn layout(&self, w: u32, h: u32, min_left: u32) -> Result<Layout, PlotError> {
@@ -501,7 +632,7 @@ impl Chart {
             });
         }
         let (x, y) = self.ranges()?;
-        let left = self.needed_left(h)?.max(min_left);
+        let left = self.needed_left(w, h)?.max(min_left);
         let min_w = left + MARGIN_RIGHT + MIN_PLOT;
         let min_h = MARGIN_TOP + MARGIN_BOTTOM + MIN_PLOT;
         if w < min_w || h < min_h {
@@ -514,6 +645,11 @@ impl Chart {
             });
         }
         let (top, right, bottom) = (MARGIN_TOP, w - MARGIN_RIGHT, h - MARGIN_BOTTOM);
+        let (x, y) = if self.equal_aspect {
+            equal_aspect(x, y, right - left, bottom - top)
+        } else {
+            (x, y)
+        };
         let (y_ticks, y_labels) = Self::y_axis(y, bottom - top);
         let (x_ticks, x_labels) = Self::x_axis(x, right - left);
         Ok(Layout {
@@ -538,12 +674,25 @@ impl Chart {
             height: l.h,
         })?;
         pm.fill(Color::WHITE);
-        let (pl, pt, pr, pb) = (l.left, l.top, l.right, l.bottom);
         let clip = area_mask(l).ok_or(PlotError::TooLarge {
             width: l.w,
             height: l.h,
         })?;
 
+        self.draw_back(&mut pm, l, &clip);
+        shapes::draw_ellipses(&mut pm, l, &self.ellipses, &clip);
+        for s in &self.series {
+            draw_series(&mut pm, l, s, &clip);
+        }
+        shapes::draw_scatter(&mut pm, l, &self.scatter, &clip);
+        self.draw_frame_and_text(&mut pm, l);
+        self.draw_legend(&mut pm, l);
+        Ok(pm)
+    }
+
+    /// Bands, grid, zero lines and reference lines: everything under the data.
+    fn draw_back(&self, pm: &mut Pixmap, l: &Layout, clip: &Mask) {
+        let (pl, pt, pr, pb) = (l.left, l.top, l.right, l.bottom);
         // Bands.
         for b in &self.bands {
             if b.y0.is_nan() || b.y1.is_nan() {
@@ -563,11 +712,15 @@ impl Chart {
         // Grid.
         for &t in &l.x_ticks {
             let c = Layout::snap(l.sx(t), pl, pr);
-            fill_px(&mut pm, c, pt, 1, pb - pt, GRID);
+            fill_px(pm, c, pt, 1, pb - pt, GRID);
         }
         for &t in &l.y_ticks {
             let r = Layout::snap(l.sy(t), pt, pb);
-            fill_px(&mut pm, pl, r, pr - pl, 1, GRID);
+            fill_px(pm, pl, r, pr - pl, 1, GRID);
+        }
+
+        if self.zero_lines {
+            shapes::draw_zero_lines(pm, l);
         }
 
         // Reference lines.
@@ -586,64 +739,75 @@ impl Chart {
                     &paint(hl.color),
                     &stroke,
                     Transform::identity(),
-                    Some(&clip),
+                    Some(clip),
                 );
             }
             if let Some((tx, ty, _, _)) = hline_label_box(l, hl) {
-                draw_text(&mut pm, &hl.label, tx, ty, hl.color);
+                draw_text(pm, &hl.label, tx, ty, hl.color);
             }
         }
+    }
 
-        // Data.
-        for s in &self.series {
-            draw_series(&mut pm, l, s, &clip);
-        }
-
+    /// Frame, ticks, tick numbers, title and axis labels.
+    fn draw_frame_and_text(&self, pm: &mut Pixmap, l: &Layout) {
+        let (pl, pt, pr, pb) = (l.left, l.top, l.right, l.bottom);
         // Frame, ticks and tick numbers.
-        fill_px(&mut pm, pl, pt, pr - pl, 1, FRAME);
-        fill_px(&mut pm, pl, pb - 1, pr - pl, 1, FRAME);
-        fill_px(&mut pm, pl, pt, 1, pb - pt, FRAME);
-        fill_px(&mut pm, pr - 1, pt, 1, pb - pt, FRAME);
+        fill_px(pm, pl, pt, pr - pl, 1, FRAME);
+        fill_px(pm, pl, pb - 1, pr - pl, 1, FRAME);
+        fill_px(pm, pl, pt, 1, pb - pt, FRAME);
+        fill_px(pm, pr - 1, pt, 1, pb - pt, FRAME);
         for (&t, lab) in l.x_ticks.iter().zip(&l.x_labels) {
             let c = Layout::snap(l.sx(t), pl, pr);
-            fill_px(&mut pm, c, pb, 1, TICK_LEN, FRAME);
+            fill_px(pm, c, pb, 1, TICK_LEN, FRAME);
             let tw = text_px(lab) as i64;
             let tx = (c as i64 - tw / 2).clamp(2, (l.w as i64 - tw - 2).max(2));
-            draw_text(&mut pm, lab, tx, (pb + TICK_LEN + 4) as i64, TEXT);
+            draw_text(pm, lab, tx, (pb + TICK_LEN + 4) as i64, TEXT);
         }
         for (&t, lab) in l.y_ticks.iter().zip(&l.y_labels) {
             let r = Layout::snap(l.sy(t), pt, pb);
-            fill_px(&mut pm, pl - TICK_LEN, r, TICK_LEN, 1, FRAME);
+            fill_px(pm, pl - TICK_LEN, r, TICK_LEN, 1, FRAME);
             let tw = text_px(lab) as i64;
             let tx = pl as i64 - TICK_LEN as i64 - 4 - tw;
             // Centre the capital height (7 font rows) on the tick.
             let ty = r as i64 - (7 * S / 2) as i64;
-            draw_text(&mut pm, lab, tx, ty, TEXT);
+            draw_text(pm, lab, tx, ty, TEXT);
         }
 
         // Texts.
         let tw = text_px(&self.title) as i64;
         let tx = ((l.w as i64 - tw) / 2).max(4);
-        draw_text(&mut pm, &self.title, tx, TITLE_TOP as i64, TEXT);
-        draw_text(&mut pm, &self.y_label, PAD as i64, YLABEL_TOP as i64, TEXT);
+        draw_text(pm, &self.title, tx, TITLE_TOP as i64, TEXT);
+        draw_text(pm, &self.y_label, PAD as i64, YLABEL_TOP as i64, TEXT);
         let tw = text_px(&self.x_label) as i64;
         let cx = (pl as i64 + pr as i64) / 2;
         let tx = (cx - tw / 2).clamp(4, (l.w as i64 - tw - 4).max(4));
         let ty = (pb + TICK_LEN + 4 + TEXT_H + 6) as i64;
-        draw_text(&mut pm, &self.x_label, tx, ty, TEXT);
+        draw_text(pm, &self.x_label, tx, ty, TEXT);
+    }
 
-        self.draw_legend(&mut pm, l);
-        Ok(pm)
+    /// The legend's rows: labelled series, then labelled marker sets.
+    fn legend_entries(&self) -> Vec<LegendEntry<'_>> {
+        let lines = self.series.iter().map(|s| LegendEntry {
+            label: &s.label,
+            color: s.color,
+            sample: Sample::Line { dashed: s.dashed },
+        });
+        let marks = self.scatter.iter().map(|s| LegendEntry {
+            label: &s.label,
+            color: s.color,
+            sample: Sample::Mark(s.marker),
+        });
+        lines.chain(marks).filter(|e| !e.label.is_empty()).collect()
     }
 
     fn draw_legend(&self, pm: &mut Pixmap, l: &Layout) {
-        let entries: Vec<&Series> = self.series.iter().filter(|s| !s.label.is_empty()).collect();
+        let entries = self.legend_entries();
         if entries.is_empty() {
             return;
         }
         const SAMPLE: u32 = 28;
         const ROW: u32 = TEXT_H + 4;
-        let widest = entries.iter().map(|s| text_px(&s.label)).max().unwrap_or(0);
+        let widest = entries.iter().map(|e| text_px(e.label)).max().unwrap_or(0);
         let bw = 6 + SAMPLE + 6 + widest + 6;
         let bh = 4 + ROW * entries.len() as u32 + 2;
         let inset = 8i64;
@@ -673,6 +837,11 @@ impl Chart {
                     || ly + lh + 2 < by;
                 if !apart {
                     n += 1000;
+                }
+            }
+            for p in self.scatter.iter().flat_map(|s| &s.points) {
+                if p[0].is_finite() && p[1].is_finite() {
+                    n += inside((l.sx(p[0]), l.sy(p[1]))) as usize;
                 }
             }
             for s in &self.series {
@@ -707,17 +876,25 @@ impl Chart {
         fill_px(pm, bx, by + bh - 1, bw, 1, LEGEND_BORDER);
         fill_px(pm, bx, by, 1, bh, LEGEND_BORDER);
         fill_px(pm, bx + bw - 1, by, 1, bh, LEGEND_BORDER);
-        for (i, s) in entries.iter().enumerate() {
+        for (i, e) in entries.iter().enumerate() {
             let ty = by + 4 + ROW * i as u32;
             let ly = ty as f32 + (7 * S) as f32 / 2.0;
-            let mut path = PathBuilder::new();
-            path.move_to((bx + 6) as f32, ly);
-            path.line_to((bx + 6 + SAMPLE) as f32, ly);
-            if let Some(path) = path.finish() {
-                let st = stroke(DATA_WIDTH, s.dashed);
-                pm.stroke_path(&path, &paint(s.color), &st, Transform::identity(), None);
+            match e.sample {
+                Sample::Line { dashed } => {
+                    let mut path = PathBuilder::new();
+                    path.move_to((bx + 6) as f32, ly);
+                    path.line_to((bx + 6 + SAMPLE) as f32, ly);
+                    if let Some(path) = path.finish() {
+                        let st = stroke(DATA_WIDTH, dashed);
+                        pm.stroke_path(&path, &paint(e.color), &st, Transform::identity(), None);
+                    }
+                }
+                Sample::Mark(m) => {
+                    let x = (bx + 6 + SAMPLE / 2) as f32;
+                    shapes::draw_marker(pm, (x, ly), m, e.color, None);
+                }
             }
-            draw_text(pm, &s.label, (bx + 6 + SAMPLE + 6) as i64, ty as i64, TEXT);
+            draw_text(pm, e.label, (bx + 6 + SAMPLE + 6) as i64, ty as i64, TEXT);
         }
     }
 }
@@ -739,7 +916,7 @@ pub fn stack_png(charts: &[Chart], width: u32, height_each: u32) -> Result<Vec<u
     let total = total as u32;
     let mut left = 0;
     for c in charts {
-        left = left.max(c.needed_left(height_each)?);
+        left = left.max(c.needed_left(width, height_each)?);
     }
     let mut out = Pixmap::new(width, total).ok_or(PlotError::TooLarge {
         width,

@@ -6,8 +6,9 @@
 use std::fmt::Write as _;
 
 use super::{
-    BAND_ALPHA, Chart, DASH, DATA_WIDTH, FRAME, GRID, Layout, MAX_SIDE, PAD, PlotError, TEXT,
-    TEXT_H, TICK_LEN, TITLE_TOP, YLABEL_TOP,
+    BAND_ALPHA, Chart, DASH, DATA_WIDTH, Ellipse, FRAME, GRID, Layout, MARKER_LINE, MAX_SIDE,
+    Marker, MarkerShape, PAD, PlotError, Sample, Scatter, TEXT, TEXT_H, TICK_LEN, TITLE_TOP,
+    YLABEL_TOP, ZERO_LINE,
 };
 
 fn rgb(c: [u8; 3]) -> String {
@@ -30,6 +31,102 @@ fn text(out: &mut String, x: f64, y: f64, anchor: &str, s: &str) {
         rgb(TEXT),
         esc(s)
     );
+}
+
+fn svg_zero_lines(l: &Layout, out: &mut String) {
+    let (col, row) = super::shapes::zero_positions(l);
+    let c = rgb(ZERO_LINE);
+    if let Some(x) = col {
+        let _ = writeln!(
+            out,
+            r#"<line x1="{x:.2}" y1="{}" x2="{x:.2}" y2="{}" stroke="{c}"/>"#,
+            l.top, l.bottom
+        );
+    }
+    if let Some(y) = row {
+        let _ = writeln!(
+            out,
+            r#"<line x1="{}" y1="{y:.2}" x2="{}" y2="{y:.2}" stroke="{c}"/>"#,
+            l.left, l.right
+        );
+    }
+}
+
+fn svg_ellipses(l: &Layout, ellipses: &[Ellipse], clip: &str, out: &mut String) {
+    for e in ellipses.iter().filter(|e| super::ellipse_ok(e)) {
+        let rx = l.sx(e.center[0] + e.radii[0]) - l.sx(e.center[0]);
+        let ry = l.sy(e.center[1]) - l.sy(e.center[1] + e.radii[1]);
+        let dash = if e.dashed {
+            format!(r#" stroke-dasharray="{},{}""#, DASH[0], DASH[1])
+        } else {
+            String::new()
+        };
+        let _ = writeln!(
+            out,
+            r#"<ellipse cx="{:.2}" cy="{:.2}" rx="{rx:.2}" ry="{ry:.2}" fill="none" stroke="{}" stroke-width="{MARKER_LINE}"{dash} clip-path="url(#{clip})"/>"#,
+            l.sx(e.center[0]),
+            l.sy(e.center[1]),
+            rgb(e.color)
+        );
+    }
+}
+
+fn svg_scatter(l: &Layout, sets: &[Scatter], clip: &str, out: &mut String) {
+    let attr = format!(r#" clip-path="url(#{clip})""#);
+    for s in sets {
+        for p in s
+            .points
+            .iter()
+            .filter(|p| p[0].is_finite() && p[1].is_finite())
+        {
+            marker(out, (l.sx(p[0]), l.sy(p[1])), s.marker, s.color, &attr);
+        }
+    }
+}
+
+/// One marker centred at `(x, y)`; `extra` is appended to its attributes.
+fn marker(out: &mut String, (x, y): (f64, f64), m: Marker, color: [u8; 3], extra: &str) {
+    let c = rgb(color);
+    let r = m.size as f64;
+    let paint = if m.filled && m.shape != MarkerShape::Cross {
+        format!(r#"fill="{c}""#)
+    } else {
+        format!(r#"fill="none" stroke="{c}" stroke-width="{MARKER_LINE}""#)
+    };
+    let _ = match m.shape {
+        MarkerShape::Circle => writeln!(
+            out,
+            r#"<circle cx="{x:.2}" cy="{y:.2}" r="{r}" {paint}{extra}/>"#
+        ),
+        MarkerShape::Square => writeln!(
+            out,
+            r#"<rect x="{:.2}" y="{:.2}" width="{}" height="{}" {paint}{extra}/>"#,
+            x - r,
+            y - r,
+            2.0 * r,
+            2.0 * r
+        ),
+        MarkerShape::Triangle => {
+            let [a, b, d] = super::shapes::triangle(x, y, r);
+            writeln!(
+                out,
+                r#"<polygon points="{:.2},{:.2} {:.2},{:.2} {:.2},{:.2}" {paint}{extra}/>"#,
+                a.0, a.1, b.0, b.1, d.0, d.1
+            )
+        }
+        MarkerShape::Cross => writeln!(
+            out,
+            r#"<path d="M{:.2},{:.2} L{:.2},{:.2} M{:.2},{:.2} L{:.2},{:.2}" {paint}{extra}/>"#,
+            x - r,
+            y - r,
+            x + r,
+            y + r,
+            x - r,
+            y + r,
+            x + r,
+            y - r
+        ),
+    };
 }
 
 impl Chart {
@@ -74,6 +171,9 @@ impl Chart {
                 rgb(GRID)
             );
         }
+        if self.zero_lines {
+            svg_zero_lines(l, out);
+        }
         let dash = format!("{},{}", DASH[0], DASH[1]);
         for hl in &self.hlines {
             if !hl.y.is_finite() || hl.y < l.y.0 || hl.y > l.y.1 {
@@ -89,6 +189,16 @@ impl Chart {
                 text(out, tx as f64, ty as f64, "start", &hl.label);
             }
         }
+        svg_ellipses(l, &self.ellipses, &clip, out);
+        self.svg_series(l, &clip, out);
+        svg_scatter(l, &self.scatter, &clip, out);
+        self.svg_frame_and_text(l, out);
+        self.svg_legend(l, out);
+        let _ = writeln!(out, "</g>");
+    }
+
+    fn svg_series(&self, l: &Layout, clip: &str, out: &mut String) {
+        let dash = format!("{},{}", DASH[0], DASH[1]);
         for s in &self.series {
             let style = format!(
                 r#"fill="none" stroke="{}" stroke-width="{DATA_WIDTH}"{} clip-path="url(#{clip})""#,
@@ -123,6 +233,10 @@ impl Chart {
                 let _ = writeln!(out, r#"<polyline points="{}" {style}/>"#, pts.trim_end());
             }
         }
+    }
+
+    fn svg_frame_and_text(&self, l: &Layout, out: &mut String) {
+        let (pl, pt, pr, pb) = (l.left as f64, l.top as f64, l.right as f64, l.bottom as f64);
         let _ = writeln!(
             out,
             r#"<rect x="{pl}" y="{pt}" width="{}" height="{}" fill="none" stroke="{}"/>"#,
@@ -171,19 +285,17 @@ impl Chart {
             "middle",
             &self.x_label,
         );
-        self.svg_legend(l, out);
-        let _ = writeln!(out, "</g>");
     }
 
     fn svg_legend(&self, l: &Layout, out: &mut String) {
-        let entries: Vec<_> = self.series.iter().filter(|s| !s.label.is_empty()).collect();
+        let entries = self.legend_entries();
         if entries.is_empty() {
             return;
         }
         let row = (TEXT_H + 4) as f64;
         let widest = entries
             .iter()
-            .map(|s| super::text_px(&s.label))
+            .map(|e| super::text_px(e.label))
             .max()
             .unwrap_or(0) as f64;
         let (bw, bh) = (46.0 + widest, 6.0 + row * entries.len() as f64);
@@ -192,22 +304,27 @@ impl Chart {
             out,
             r##"<rect x="{bx}" y="{by}" width="{bw}" height="{bh}" fill="#ffffff" stroke="#969696"/>"##
         );
-        for (i, s) in entries.iter().enumerate() {
+        for (i, e) in entries.iter().enumerate() {
             let ty = by + 4.0 + row * i as f64;
             let ly = ty + 7.0;
-            let _ = writeln!(
-                out,
-                r#"<line x1="{}" y1="{ly}" x2="{}" y2="{ly}" stroke="{}" stroke-width="{DATA_WIDTH}"{}/>"#,
-                bx + 6.0,
-                bx + 34.0,
-                rgb(s.color),
-                if s.dashed {
-                    format!(r#" stroke-dasharray="{},{}""#, DASH[0], DASH[1])
-                } else {
-                    String::new()
+            match e.sample {
+                Sample::Line { dashed } => {
+                    let _ = writeln!(
+                        out,
+                        r#"<line x1="{}" y1="{ly}" x2="{}" y2="{ly}" stroke="{}" stroke-width="{DATA_WIDTH}"{}/>"#,
+                        bx + 6.0,
+                        bx + 34.0,
+                        rgb(e.color),
+                        if dashed {
+                            format!(r#" stroke-dasharray="{},{}""#, DASH[0], DASH[1])
+                        } else {
+                            String::new()
+                        }
+                    );
                 }
-            );
-            text(out, bx + 40.0, ty, "start", &s.label);
+                Sample::Mark(m) => marker(out, (bx + 20.0, ly), m, e.color, ""),
+            }
+            text(out, bx + 40.0, ty, "start", e.label);
         }
     }
 
@@ -231,7 +348,7 @@ pub fn stack_svg(charts: &[Chart], width: u32, height_each: u32) -> Result<Strin
     }
     let mut left = 0;
     for c in charts {
-        left = left.max(c.needed_left(height_each)?);
+        left = left.max(c.needed_left(width, height_each)?);
     }
     let mut out = format!(
         r##"<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{total}" viewBox="0 0 {width} {total}">

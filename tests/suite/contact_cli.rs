@@ -76,6 +76,26 @@ fn limit_curve_shows_the_paper_line_leaving_the_curve() {
     assert!(c.contains("\ncop-line,"));
     let s = std::fs::read_to_string(&svg).unwrap();
     assert!(s.starts_with("<svg") && s.contains("<polyline") && s.trim_end().ends_with("</svg>"));
+    // The labelled chart: title, axes, one legend row per drawn series and
+    // the paper's three points as red markers (+ their legend sample).
+    assert!(
+        s.contains(">Limit curve f_x = 0: R = 25 mm, μ = 0.8, f_n = 2 N, |CoP| = 0.25 R</text>")
+    );
+    assert!(s.contains(">friction force f_y [N]</text>"));
+    assert!(s.contains(">moment about pad centre τ [N·mm]</text>"));
+    for label in [
+        "exact limit curve",
+        "uniform line A0-B0",
+        "paper A_n-B_n",
+        "paper, |τ| mirrored",
+        "Howe-Cutkosky ellipse",
+        "edge contact",
+        "A_n, D_I, B_n",
+    ] {
+        assert!(s.contains(&format!(">{label}</text>")), "{label}");
+    }
+    assert_eq!(s.matches(r##"<circle"##).count(), 4, "{s}");
+    assert_eq!(s.matches(r##"fill="#d62728""##).count(), 4, "{s}");
 }
 
 #[test]

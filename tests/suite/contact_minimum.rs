@@ -265,8 +265,8 @@ fn bad_inputs_name_the_parameter() {
     assert!(e.to_string().contains("wrench.fy"), "{e}");
     let e = PressureField::sampled(R, vec![Vector2::zeros()], vec![-1.0]).unwrap_err();
     assert!(e.to_string().contains("forces[0]"), "{e}");
-    let e =
-        padgrip::contact::plot::limit_curve(&f, MU, -2.0, 36, &MinSettings::default()).unwrap_err();
+    let e = padgrip::contact::limit_curve::limit_curve(&f, MU, -2.0, 36, &MinSettings::default())
+        .unwrap_err();
     assert!(
         matches!(&e, Error::Negative { field, .. } if field == "normal_force"),
         "{e}"

@@ -1,7 +1,10 @@
 //! The plotting module: tick placement, what lands where in the PNG, errors,
 //! determinism.
 
-use padgrip::plot::{Band, Chart, HLine, PlotError, Series, font, nice_ticks, stack_png};
+use padgrip::plot::{
+    Band, Chart, Ellipse, HLine, Marker, MarkerShape, PlotError, Scatter, Series, font, nice_ticks,
+    stack_png, stack_svg,
+};
 use tiny_skia::Pixmap;
 
 const RED: [u8; 3] = [200, 30, 30];
@@ -478,5 +481,161 @@ mod never_panics {
                 Err(e) => panic!("unexpected error {e}"),
             }
         });
+    }
+}
+
+const BLUE: [u8; 3] = [20, 40, 220];
+
+/// A marker at (5, 5), a circle of radius 2 about it and a square marker
+/// at (7.3, 3.3) (off the grid lines) on fixed 0..10 axes.
+fn marks_chart() -> Chart {
+    Chart {
+        title: "Marks".into(),
+        x_range: Some((0.0, 10.0)),
+        y_range: Some((0.0, 10.0)),
+        scatter: vec![
+            Scatter {
+                label: "dot".into(),
+                points: vec![[5.0, 5.0], [f64::NAN, 1.0]],
+                color: RED,
+                marker: Marker {
+                    shape: MarkerShape::Circle,
+                    size: 4.0,
+                    filled: true,
+                },
+            },
+            Scatter {
+                label: "box".into(),
+                points: vec![[7.3, 3.3]],
+                color: BLUE,
+                marker: Marker {
+                    shape: MarkerShape::Square,
+                    size: 5.0,
+                    filled: false,
+                },
+            },
+        ],
+        ellipses: vec![Ellipse {
+            center: [5.0, 5.0],
+            radii: [2.0, 2.0],
+            color: BLUE,
+            dashed: false,
+        }],
+        ..Chart::default()
+    }
+}
+
+/// Pixel position of data `(x, y)` in a chart drawn at `w × h`.
+fn at(c: &Chart, w: u32, h: u32, x: f64, y: f64) -> (f64, f64) {
+    let a = c.plot_area(w, h).unwrap();
+    let px = a.left as f64 + (x - a.x_range.0) / (a.x_range.1 - a.x_range.0) * a.width as f64;
+    let py = (a.top + a.height) as f64
+        - (y - a.y_range.0) / (a.y_range.1 - a.y_range.0) * a.height as f64;
+    (px, py)
+}
+
+#[test]
+fn svg_draws_markers_and_ellipses_where_the_data_is() {
+    let c = marks_chart();
+    let s = c.svg(500, 400).unwrap();
+    let (x, y) = at(&c, 500, 400, 5.0, 5.0);
+    let dot = format!(r##"<circle cx="{x:.2}" cy="{y:.2}" r="4" fill="#c81e1e""##);
+    assert!(s.contains(&dot), "{dot} in {s}");
+    let (ex, _) = at(&c, 500, 400, 7.0, 5.0);
+    let (_, ey) = at(&c, 500, 400, 5.0, 7.0);
+    let ellipse = format!(
+        r##"<ellipse cx="{x:.2}" cy="{y:.2}" rx="{:.2}" ry="{:.2}" fill="none" stroke="#1428dc""##,
+        ex - x,
+        y - ey
+    );
+    assert!(s.contains(&ellipse), "{ellipse} in {s}");
+    let (bx, by) = at(&c, 500, 400, 7.3, 3.3);
+    let square = format!(
+        r##"<rect x="{:.2}" y="{:.2}" width="10" height="10" fill="none" stroke="#1428dc""##,
+        bx - 5.0,
+        by - 5.0
+    );
+    assert!(s.contains(&square), "{square} in {s}");
+    // The NaN point is skipped; both sets are in the legend, with a marker
+    // sample each (one more circle and one more square).
+    assert_eq!(s.matches("<circle").count(), 2, "{s}");
+    assert!(s.contains(">dot</text>") && s.contains(">box</text>"));
+    assert_eq!(s, c.svg(500, 400).unwrap(), "deterministic");
+}
+
+#[test]
+fn png_has_marker_and_ellipse_pixels() {
+    let c = marks_chart();
+    let pm = decode(&c.png(500, 400).unwrap());
+    let (x, y) = at(&c, 500, 400, 5.0, 5.0);
+    assert!(is_color(rgb(&pm, x as u32, y as u32), RED), "marker centre");
+    // On the circle (2 data units to the right), and white half-way.
+    let (ex, _) = at(&c, 500, 400, 7.0, 5.0);
+    let blue = |p: [u8; 3]| p[0] < 200 && p[2] as i32 > p[0] as i32 + 30;
+    let ring = (ex as u32 - 1..=ex as u32 + 1).map(|cx| rgb(&pm, cx, y as u32));
+    assert!(ring.into_iter().any(blue), "ellipse pixel");
+    let (mx, _) = at(&c, 500, 400, 5.5, 5.0);
+    assert_eq!(
+        rgb(&pm, mx as u32, y as u32),
+        [255, 255, 255],
+        "inside the ring"
+    );
+    // The unfilled square: outline blue, centre white.
+    let (bx, by) = at(&c, 500, 400, 7.3, 3.3);
+    assert_eq!(
+        rgb(&pm, bx as u32, by as u32),
+        [255, 255, 255],
+        "hollow square"
+    );
+    let edge = (bx as u32 + 4..=bx as u32 + 6).map(|cx| rgb(&pm, cx, by as u32));
+    assert!(edge.into_iter().any(blue), "square outline");
+}
+
+#[test]
+fn equal_aspect_widens_one_axis_only() {
+    let c = Chart {
+        equal_aspect: true,
+        ..marks_chart()
+    };
+    let a = c.plot_area(700, 400).unwrap();
+    let ux = (a.x_range.1 - a.x_range.0) / a.width as f64;
+    let uy = (a.y_range.1 - a.y_range.0) / a.height as f64;
+    assert!((ux - uy).abs() < 1e-12 * uy, "{ux} {uy}");
+    assert_eq!(a.y_range, (0.0, 10.0), "the tighter axis keeps its range");
+    assert!(
+        (a.x_range.0 + a.x_range.1 - 10.0).abs() < 1e-9,
+        "widened about the centre"
+    );
+    // The circle stays round in the SVG.
+    let s = c.svg(700, 400).unwrap();
+    let e = s.lines().find(|l| l.starts_with("<ellipse")).unwrap();
+    let num = |k: &str| -> f64 {
+        let i = e.find(&format!(" {k}=\"")).unwrap() + k.len() + 3;
+        e[i..].split('"').next().unwrap().parse().unwrap()
+    };
+    assert!((num("rx") - num("ry")).abs() < 0.02, "{e}");
+}
+
+#[test]
+fn zero_lines_and_extra_glyphs() {
+    let c = Chart {
+        title: "τ = 1 N·mm, μ → 0".into(),
+        x_range: Some((-1.0, 1.0)),
+        y_range: Some((-1.0, 3.0)),
+        zero_lines: true,
+        ..marks_chart()
+    };
+    let s = stack_svg(std::slice::from_ref(&c), 400, 300).unwrap();
+    assert!(s.contains("τ = 1 N·mm, μ → 0"));
+    let (zx, zy) = at(&c, 400, 300, 0.0, 0.0);
+    assert!(s.contains(&format!(r#"x1="{zx:.2}""#)) && s.contains(&format!(r#"y1="{zy:.2}""#)));
+    let pm = decode(&c.png(400, 300).unwrap());
+    // The zero lines are grey, away from the markers.
+    let a = c.plot_area(400, 300).unwrap();
+    assert_eq!(rgb(&pm, zx as u32, a.top + 3), [136, 136, 136]);
+    assert_eq!(rgb(&pm, a.left + 3, zy as u32), [136, 136, 136]);
+    // Every title glyph is a real one, not the missing-glyph box.
+    for ch in c.title.chars() {
+        assert_ne!(font::glyph(ch), &font::MISSING, "{ch}");
     }
 }

@@ -262,3 +262,69 @@ fn bad_sessions_name_the_pad() {
         }
     );
 }
+
+#[test]
+fn cop_maps_draw_every_placement_as_markers() {
+    use padgrip::plot::{MarkerShape, stack_png, stack_svg};
+    use padgrip::sensing::plot::{COP_MAP_SIZE, cop_maps};
+    let g = PadGeometry::default();
+    let s = generate(&g, &SessionSpec::default(), 1).unwrap();
+    let f = fit(&s.samples, &g, &FitSettings::default()).unwrap();
+    let charts = cop_maps(&f, g.radius, None);
+    assert_eq!(charts.len(), 2);
+    let c = &charts[0];
+    assert!(c.title.starts_with("left pad: CoP MAE ") && c.equal_aspect);
+    // 19 holes × 3 weights, one marker set per (kind, weight); the shapes
+    // follow the weights; the key has one entry per weight.
+    let holes = g.hole_positions().len();
+    let truth: Vec<_> = c
+        .scatter
+        .iter()
+        .filter(|m| m.color == [153, 153, 153])
+        .collect();
+    assert_eq!(truth.len(), 3);
+    assert_eq!(
+        truth.iter().map(|m| m.points.len()).sum::<usize>(),
+        3 * holes
+    );
+    let shapes: Vec<_> = truth.iter().map(|m| m.marker.shape).collect();
+    assert_eq!(
+        shapes,
+        [
+            MarkerShape::Circle,
+            MarkerShape::Square,
+            MarkerShape::Triangle
+        ]
+    );
+    let key: Vec<_> = c
+        .scatter
+        .iter()
+        .filter(|m| m.label.ends_with(" kg"))
+        .map(|m| m.label.as_str())
+        .collect();
+    assert_eq!(key, ["0.2 kg", "0.5 kg", "1 kg"]);
+    // A hole off the axes has a marker on it in the PNG (neither the white
+    // background nor the grid's grey).
+    let hole = g
+        .hole_positions()
+        .into_iter()
+        .find(|p| p.x.abs() > 3e-3 && p.y.abs() > 3e-3)
+        .unwrap();
+    let (w, h) = COP_MAP_SIZE;
+    let a = c.plot_area(w, h).unwrap();
+    let px =
+        a.left as f64 + (hole.x * 1e3 - a.x_range.0) / (a.x_range.1 - a.x_range.0) * a.width as f64;
+    let py = (a.top + a.height) as f64
+        - (hole.y * 1e3 - a.y_range.0) / (a.y_range.1 - a.y_range.0) * a.height as f64;
+    let png = stack_png(&charts, w, h).unwrap();
+    let pm = tiny_skia::Pixmap::decode_png(&png).unwrap();
+    assert_eq!((pm.width(), pm.height()), (w, 2 * h));
+    let p = pm.pixel(px as u32, py as u32).unwrap().demultiply();
+    let p = [p.red(), p.green(), p.blue()];
+    assert!(
+        p != [255, 255, 255] && p != [228, 228, 228],
+        "marker on the hole: {p:?}"
+    );
+    let svg = stack_svg(&charts, w, h).unwrap();
+    assert!(svg.contains("left pad: CoP MAE") && svg.contains("right pad: CoP MAE"));
+}

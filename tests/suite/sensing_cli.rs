@@ -49,11 +49,21 @@ fn synth_then_calibrate_prints_table_and_writes_files() {
     );
     let svg_text = std::fs::read_to_string(&svg).unwrap();
     assert!(svg_text.starts_with("<svg") && svg_text.trim_end().ends_with("</svg>"));
-    // Per pad: 57 (hole, weight) groups, each drawn as truth, measured and
-    // corrected; 3 load cells.
-    for (colour, per_pad) in [("#999", 57), ("#d62728", 57), ("#1f77b4", 57)] {
-        let n = svg_text.matches(&format!("stroke=\"{colour}\"")).count();
-        assert_eq!(n, 2 * per_pad + 1, "{colour}: {n} markers (+1 legend)");
+    // Per pad: 57 (hole, weight) groups, each drawn as truth (filled),
+    // measured and corrected (rings), and one legend sample per colour;
+    // 3 load cells (black rings) + their legend sample.
+    for (colour, per_pad) in [
+        ("#999999", 57),
+        ("#d62728", 57),
+        ("#1f77b4", 57),
+        ("#000000", 3),
+    ] {
+        let n = svg_text.matches(&format!("\"{colour}\"")).count();
+        assert_eq!(
+            n,
+            2 * (per_pad + 1),
+            "{colour}: {n} markers (+1 legend sample per pad)"
+        );
     }
     // Deterministic: same seed, same bytes; same recording, same JSON.
     let csv2 = d.path().join("again.csv");
