@@ -139,6 +139,9 @@ fn cop_map(fit: &CalibrationFit, side: Side, radius: f64, heldout: Option<&PadSc
     chart
 }
 
+/// A marker kind of the CoP map: legend text, colour, filled, position.
+type Kind = (&'static str, [u8; 3], bool, fn(&Group) -> Vector2<f64>);
+
 /// Truth, measured and corrected markers per weight (shape by weight), then
 /// a legend key for the shapes.
 fn placements(groups: &[Group]) -> Vec<Scatter> {
@@ -146,7 +149,7 @@ fn placements(groups: &[Group]) -> Vec<Scatter> {
     let mut weights: Vec<i64> = groups.iter().map(|g| key(g.0)).collect();
     weights.sort_unstable();
     weights.dedup();
-    let kinds: [(&str, [u8; 3], bool, fn(&Group) -> Vector2<f64>); 3] = [
+    let kinds: [Kind; 3] = [
         ("ground truth (hole)", TRUTH, true, |g| g.1),
         ("measured", MEASURED, false, |g| g.2),
         ("corrected", CORRECTED, false, |g| g.3),
