@@ -800,16 +800,11 @@ impl Chart {
         lines.chain(marks).filter(|e| !e.label.is_empty()).collect()
     }
 
-    fn draw_legend(&self, pm: &mut Pixmap, l: &Layout) {
-        let entries = self.legend_entries();
-        if entries.is_empty() {
-            return;
-        }
-        const SAMPLE: u32 = 28;
-        const ROW: u32 = TEXT_H + 4;
-        let widest = entries.iter().map(|e| text_px(e.label)).max().unwrap_or(0);
-        let bw = 6 + SAMPLE + 6 + widest + 6;
-        let bh = 4 + ROW * entries.len() as u32 + 2;
+    /// Top-left corner of a `bw × bh` legend box: the corner of the plot
+    /// area (top right, top left, bottom right, bottom left; first wins a
+    /// tie) whose box covers the fewest data points, segment midpoints and
+    /// reference-line labels.
+    fn legend_corner(&self, l: &Layout, bw: u32, bh: u32) -> (i64, i64) {
         let inset = 8i64;
         let (pl, pt, pr, pb) = (l.left as i64, l.top as i64, l.right as i64, l.bottom as i64);
         let corners = [
@@ -870,7 +865,21 @@ impl Chart {
                 best_n = n;
             }
         }
-        let (bx, by) = (best.0.max(0) as u32, best.1.max(0) as u32);
+        best
+    }
+
+    fn draw_legend(&self, pm: &mut Pixmap, l: &Layout) {
+        let entries = self.legend_entries();
+        if entries.is_empty() {
+            return;
+        }
+        const SAMPLE: u32 = 28;
+        const ROW: u32 = TEXT_H + 4;
+        let widest = entries.iter().map(|e| text_px(e.label)).max().unwrap_or(0);
+        let bw = 6 + SAMPLE + 6 + widest + 6;
+        let bh = 4 + ROW * entries.len() as u32 + 2;
+        let (bx, by) = self.legend_corner(l, bw, bh);
+        let (bx, by) = (bx.max(0) as u32, by.max(0) as u32);
         fill_px(pm, bx, by, bw, bh, [255, 255, 255]);
         fill_px(pm, bx, by, bw, 1, LEGEND_BORDER);
         fill_px(pm, bx, by + bh - 1, bw, 1, LEGEND_BORDER);

@@ -299,7 +299,9 @@ impl Chart {
             .max()
             .unwrap_or(0) as f64;
         let (bw, bh) = (46.0 + widest, 6.0 + row * entries.len() as f64);
-        let (bx, by) = (l.right as f64 - 8.0 - bw, l.top as f64 + 8.0);
+        // The PNG renderer's corner (the box sizes agree).
+        let (cx, cy) = self.legend_corner(l, bw as u32, bh as u32);
+        let (bx, by) = (cx.max(0) as f64, cy.max(0) as f64);
         let _ = writeln!(
             out,
             r##"<rect x="{bx}" y="{by}" width="{bw}" height="{bh}" fill="#ffffff" stroke="#969696"/>"##
