@@ -446,3 +446,49 @@ impl Report {
 pub fn virtual_cop(cop: &Vector2<f64>) -> Vector2<f64> {
     Vector2::new(cop.norm(), 0.0)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn request(cop: Vector2<f64>, methods: Vec<Method>) -> Request {
+        Request {
+            radius: 0.025,
+            mu: 0.8,
+            normal_force: 2.0,
+            cop,
+            methods,
+            points: 72,
+            edge_tilt_deg: 0.0,
+        }
+    }
+
+    #[test]
+    fn report_checks_the_requested_lines_and_charts_them() {
+        let rep = analyse(&request(Vector2::new(0.00625, 0.0), Method::ALL.to_vec())).unwrap();
+        let names: Vec<&str> = rep.checks.iter().map(|c| c.name.as_str()).collect();
+        assert_eq!(names.len(), 5, "{names:?}");
+        assert_eq!(names[4], "Howe-Cutkosky ellipse (both signs)");
+        assert!(rep.checks[4].profile.is_none());
+        // The paper's line ends at A_n, on the curve.
+        let cop_line = &rep.checks[2];
+        let end = cop_line.profile.as_ref().unwrap()[4];
+        assert!(
+            (end - 1.0).abs() < 1e-3 && cop_line.worst > 1.4,
+            "{cop_line:?}"
+        );
+        assert_eq!(rep.every_15_degrees().len(), 24);
+        // Markers for the paper's points, a line for every other series,
+        // moments in N·mm.
+        let chart = rep.chart();
+        assert_eq!(chart.scatter.len(), 1);
+        assert_eq!(chart.series.len(), rep.drawn.len() - 1);
+        assert!((chart.scatter[0].points[2][1] - 1e3 * rep.lines.b_n[1]).abs() < 1e-9);
+    }
+
+    #[test]
+    fn cop_line_is_undefined_far_out() {
+        let rep = analyse(&request(Vector2::new(0.018, 0.0), vec![Method::CopLine])).unwrap();
+        assert!(rep.cop_line_undefined && rep.checks.is_empty() && rep.drawn.is_empty());
+    }
+}
