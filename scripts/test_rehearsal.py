@@ -18,6 +18,12 @@ ramps to it over the next cycle, the pads' frames arrive at the HX711s'
 80 Hz stamped by the reader's clock, and the experimenter takes the table
 away on the pad forces padgrip shows, not on the executor's decision.
 
+Each plan runs three times over the real path (PADGRIP_REHEARSAL_RUNS);
+every run must exit 0, hold the box and stop safely, and the targets below
+are judged on the median of the runs' figures: the real path's scheduling
+makes single runs scatter (exp1's force RMSE measured +1 to +2 % in most
+runs, once 15 % below the simulator's).
+
 Which targets fail the test (PADGRIP_REHEARSAL_STRICT): by default (unset)
 the ones that held in every measured run under load: both plans' force
 RMSE and exp3's slip. exp1's slip is printed as TARGET MISSED but does not
@@ -37,6 +43,7 @@ other failure, or three in a row, fails the test.
 
 import os
 import shutil
+import statistics
 import sys
 import tempfile
 import unittest
@@ -50,6 +57,8 @@ BRIDGE_CALLS = ["setStiffnesses", "setAngles", "getAngles", "getLimits", "versio
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 # Repetitions of a run that missed a real-time deadline (see the docstring).
 RETRIES = 2
+# Real-path runs per plan whose median is compared with the simulator.
+AGREEMENT_RUNS = int(os.environ.get("PADGRIP_REHEARSAL_RUNS", "3"))
 # Which agreement targets fail the test: "" (default), "1" all, "0" none.
 STRICT = os.environ.get("PADGRIP_REHEARSAL_STRICT", "").strip()
 
@@ -109,7 +118,9 @@ class RealPath(unittest.TestCase):
                         "the MCAP run log is not a closed MCAP file")
         return data
 
-    def compare(self, name, plan, misalign, enforce_slip):
+    def one_run(self, name, plan, misalign):
+        """One real-path run, checked (exit, safe stop, qi coverage, held);
+        returns its sim-vs-real table and the summary."""
         s = self.run_path(name, plan, misalign)
         sim_rc, sim = rh.sim_outcome(os.path.join(rh.ROOT, plan), PADGRIP, 1, misalign,
                                      s["logs"])
@@ -130,21 +141,38 @@ class RealPath(unittest.TestCase):
             self.assertGreater(s["calls"].get(m, 0), 0, "%s never went through qi" % m)
         self.assertEqual(s["clamped_angles"], 0)
         self.assertEqual(t["held"], [True, True])
+        return t, s
+
+    def compare(self, name, plan, misalign, enforce_slip):
+        # The real path is not deterministic (OS scheduling, qi latency,
+        # ALMotion's cycle): each of AGREEMENT_RUNS runs must pass the checks
+        # above, and the agreement targets are judged on the median of the
+        # runs' figures against the (deterministic) simulator's.
+        runs = [self.one_run("%s_%d" % (name, i + 1), plan, misalign)
+                for i in range(AGREEMENT_RUNS)]
+        tables = [t for t, _ in runs]
+        sim_f = tables[0]["force_rmse_N"][0]
+        real_f = statistics.median(t["force_rmse_N"][1] for t in tables)
+        sim_s = tables[0]["slip_mm"][0]
+        real_s = statistics.median(t["slip_mm"][1] for t in tables)
+        say("%s median of %d real-path runs: force RMSE %.4f N (sim %.4f, %+.1f %%), "
+            "slip %.3f mm (sim %.3f, x%.2f)" % (name, len(tables), real_f, sim_f,
+                                                 100.0 * (real_f / sim_f - 1.0), real_s, sim_s,
+                                                 real_s / sim_s))
         # The agreement targets: see the module docstring for which fail the
         # test; every miss is printed.
         misses = []
-        sim_f, real_f = t["force_rmse_N"]
         if abs(real_f / sim_f - 1.0) > 0.10:
-            misses.append((STRICT != "0", "force RMSE %.4f N vs sim %.4f N (target within 10 %%)"
+            misses.append((STRICT != "0", "median force RMSE %.4f N vs sim %.4f N (target "
+                           "within 10 %%)"
                            % (real_f, sim_f)))
-        sim_s, real_s = t["slip_mm"]
         if max(real_s, sim_s) > 2.0 * min(real_s, sim_s):
             misses.append(((enforce_slip and STRICT != "0") or STRICT == "1",
-                           "slip %.3f mm vs sim %.3f mm (target within 2x)" % (real_s, sim_s)))
+                           "median slip %.3f mm vs sim %.3f mm (target within 2x)"
+                           % (real_s, sim_s)))
         for enforced, m in misses:
             say("%s TARGET MISSED%s: %s" % (name, "" if enforced else " (report only)", m))
         self.assertEqual([m for enforced, m in misses if enforced], [])
-        return s
 
     def test_exp1_matches_the_simulator(self):
         # Slip report-only by default: the alignment loop's late engagement
