@@ -25,14 +25,14 @@ makes single runs scatter (exp1's force RMSE measured +1 to +2 % in most
 runs, once 15 % below the simulator's).
 
 Which targets fail the test (PADGRIP_REHEARSAL_STRICT): by default (unset)
-the ones that held in every measured run under load: both plans' force
-RMSE and exp3's slip. exp1's slip is printed as TARGET MISSED but does not
-fail: in 2 of 27 measured runs the alignment loop engaged late (a threshold
-the CoP approaches within a fraction of a mm at the grasp; ALMotion's cycle
-and the PC's latency delay the loop and move it) and the box turned
-1.3-1.9 deg in the grip during transport, 3x the simulator's slip (docs/robot-protocol.md, "Measured"). =1 enforces every
-target, exp1's slip too; =0 makes all of them report-only. Exit, holding,
-the safe stop and the qi call coverage always fail the test.
+all of them, on the medians. A single exp1 run can miss the slip target:
+in 2 of 27 measured runs the alignment loop engaged late (a threshold the
+CoP approaches within a fraction of a mm at the grasp; ALMotion's cycle and
+the PC's latency delay the loop and move it) and the box turned 1.3-1.9 deg
+in the grip during transport, 3x the simulator's slip (docs/robot-protocol.md,
+"Measured"); the median of three is outside 2x only when two of the three
+are (about 2 % at that rate). =0 makes the targets report-only. Exit,
+holding, the safe stop and the qi call coverage always fail the test.
 
 A real-time run on a shared machine can miss a 35 ms deadline for reasons
 outside the path (another process holding both cores); such a run (padgrip
@@ -143,7 +143,7 @@ class RealPath(unittest.TestCase):
         self.assertEqual(t["held"], [True, True])
         return t, s
 
-    def compare(self, name, plan, misalign, enforce_slip):
+    def compare(self, name, plan, misalign):
         # The real path is not deterministic (OS scheduling, qi latency,
         # ALMotion's cycle): each of AGREEMENT_RUNS runs must pass the checks
         # above, and the agreement targets are judged on the median of the
@@ -167,7 +167,7 @@ class RealPath(unittest.TestCase):
                            "within 10 %%)"
                            % (real_f, sim_f)))
         if max(real_s, sim_s) > 2.0 * min(real_s, sim_s):
-            misses.append(((enforce_slip and STRICT != "0") or STRICT == "1",
+            misses.append((STRICT != "0",
                            "median slip %.3f mm vs sim %.3f mm (target within 2x)"
                            % (real_s, sim_s)))
         for enforced, m in misses:
@@ -175,12 +175,10 @@ class RealPath(unittest.TestCase):
         self.assertEqual([m for enforced, m in misses if enforced], [])
 
     def test_exp1_matches_the_simulator(self):
-        # Slip report-only by default: the alignment loop's late engagement
-        # (module docstring).
-        self.compare("exp1", "plans/exp1_horizontal.plan.json", 0.0, enforce_slip=False)
+        self.compare("exp1", "plans/exp1_horizontal.plan.json", 0.0)
 
     def test_exp3_matches_the_simulator(self):
-        self.compare("exp3", "plans/exp3_lift_vertical.plan.json", 10.0, enforce_slip=True)
+        self.compare("exp3", "plans/exp3_lift_vertical.plan.json", 10.0)
 
     def test_naoqi_session_closed_mid_run(self):
         s = self.run_path("fault_session", "plans/exp1_horizontal.plan.json",
