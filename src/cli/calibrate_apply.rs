@@ -11,8 +11,9 @@ use super::CliError;
 use super::calibrate::{describe, read_recording};
 use crate::io::write_atomic;
 use crate::pad::PadGeometry;
-use crate::sensing::calibrate::{apply, score};
+use crate::sensing::calibrate::{AppliedRow, apply, score};
 use crate::sensing::reading::check_geometry;
+use crate::sensing::recording::Recording;
 use crate::sensing::{Calibration, Side};
 
 /// Largest `--median` window, rows.
@@ -59,36 +60,70 @@ pub fn run(a: Args) -> Result<(), CliError> {
             .map_err(|e| CliError::input(format!("{}: {e}", a.calibration.display())))?;
     }
     let (rec, _) = read_recording(&a.recording, false)?;
-    // A recording that states its pad geometry must match the calibration's.
-    if !rec.header.is_empty() {
-        let mut g = PadGeometry::default();
-        if let Some(cg) = &cal.geometry {
-            g.radius = cg.radius;
-            g.load_cells = cg.load_cells.clone();
-        }
-        if let Some(r) = rec.header.radius {
-            g.radius = r;
-        }
-        if let Some(r) = rec.header.circle_radius {
-            g.load_cells.circle_radius = r;
-        }
-        if let Some(r) = rec.header.first_angle_deg {
-            g.load_cells.first_angle_deg = r;
-        }
-        check_geometry(&cal, &g).map_err(|e| {
-            CliError::input(format!(
-                "{} (header: {}) vs {}: {e}",
-                a.recording.display(),
-                describe(&g),
-                a.calibration.display()
-            ))
-        })?;
-    }
+    check_header_geometry(&a, &cal, &rec)?;
     // Without weight columns no row is known to be unloaded: the
     // calibration's offsets are used.
     let keep = a.keep_offsets || !rec.has_truth;
     let rows = apply(&cal, &rec.samples, keep, a.median)
         .map_err(|e| CliError::input(format!("{}: {e}", a.recording.display())))?;
+    let out = render(&rows, &rec);
+    write_atomic(&a.output, out.as_bytes())
+        .map_err(|e| CliError::job(format!("writing {}: {e}", a.output.display())))?;
+    let mut msg = format!("wrote {} rows to {}", rows.len(), a.output.display());
+    if rec.has_truth && a.median == 1 {
+        let sc = score(&cal, &rec.samples, a.keep_offsets)
+            .map_err(|e| CliError::input(format!("{}: {e}", a.recording.display())))?;
+        for side in Side::BOTH {
+            if let Some(p) = &sc[side.index()] {
+                let r = &p.report;
+                let _ = write!(
+                    msg,
+                    "\n{}: {} loaded rows, CoP {:.2} -> {:.2} mm (raw -> corrected), force {:.3} N (mean abs error); offsets from the {}",
+                    side.name(),
+                    r.loaded_samples,
+                    r.cop_measured_mae_mm,
+                    r.cop_corrected_mae_mm,
+                    r.force_mae_n,
+                    r.offsets
+                );
+            }
+        }
+    }
+    eprintln!("{msg}");
+    Ok(())
+}
+
+/// A recording that states its pad geometry must match the calibration's.
+fn check_header_geometry(a: &Args, cal: &Calibration, rec: &Recording) -> Result<(), CliError> {
+    if rec.header.is_empty() {
+        return Ok(());
+    }
+    let mut g = PadGeometry::default();
+    if let Some(cg) = &cal.geometry {
+        g.radius = cg.radius;
+        g.load_cells = cg.load_cells.clone();
+    }
+    if let Some(r) = rec.header.radius {
+        g.radius = r;
+    }
+    if let Some(r) = rec.header.circle_radius {
+        g.load_cells.circle_radius = r;
+    }
+    if let Some(r) = rec.header.first_angle_deg {
+        g.load_cells.first_angle_deg = r;
+    }
+    check_geometry(cal, &g).map_err(|e| {
+        CliError::input(format!(
+            "{} (header: {}) vs {}: {e}",
+            a.recording.display(),
+            describe(&g),
+            a.calibration.display()
+        ))
+    })
+}
+
+/// The output CSV: one row per input row.
+fn render(rows: &[AppliedRow], rec: &Recording) -> String {
     let mut out = String::new();
     if rec.has_time {
         out.push_str("t_s,");
@@ -119,28 +154,5 @@ pub fn run(a: Args) -> Result<(), CliError> {
         }
         out.push('\n');
     }
-    write_atomic(&a.output, out.as_bytes())
-        .map_err(|e| CliError::job(format!("writing {}: {e}", a.output.display())))?;
-    let mut msg = format!("wrote {} rows to {}", rows.len(), a.output.display());
-    if rec.has_truth && a.median == 1 {
-        let sc = score(&cal, &rec.samples, a.keep_offsets)
-            .map_err(|e| CliError::input(format!("{}: {e}", a.recording.display())))?;
-        for side in Side::BOTH {
-            if let Some(p) = &sc[side.index()] {
-                let r = &p.report;
-                let _ = write!(
-                    msg,
-                    "\n{}: {} loaded rows, CoP {:.2} -> {:.2} mm (raw -> corrected), force {:.3} N (mean abs error); offsets from the {}",
-                    side.name(),
-                    r.loaded_samples,
-                    r.cop_measured_mae_mm,
-                    r.cop_corrected_mae_mm,
-                    r.force_mae_n,
-                    r.offsets
-                );
-            }
-        }
-    }
-    eprintln!("{msg}");
-    Ok(())
+    out
 }

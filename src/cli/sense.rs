@@ -93,7 +93,6 @@ pub fn run(a: Args) -> Result<(), CliError> {
     }
     let calibration = load_calibration(&a)?;
     let mut source = open_source(&a)?;
-    let live = a.replay.is_none();
     let mut log = match &a.log {
         Some(p) => Some(PadLog::create(p).map_err(CliError::input)?),
         None => None,
@@ -110,51 +109,13 @@ pub fn run(a: Args) -> Result<(), CliError> {
         shown: false,
         w: std::io::BufWriter::new(stdout.lock()),
     };
-    let start = Instant::now();
-    let mut err: Option<CliError> = None;
-    let mut buf = [0u8; 4096];
-    let max = a.max_frames.unwrap_or(u64::MAX);
-    let mut processed: u64 = 0;
-    loop {
-        let n = match read_chunk(source.as_mut(), &mut buf) {
-            Ok(Some(0)) => break,
-            Ok(Some(n)) => n,
-            Ok(None) => continue,
-            Err(e) => {
-                err = Some(e);
-                break;
-            }
-        };
-        let mut stop = false;
-        pipeline.feed(&buf[..n], |out| {
-            if stop || err.is_some() {
-                return;
-            }
-            processed += 1;
-            if out.frame_index + 1 >= max {
-                stop = true;
-            }
-            let t_ns = if live {
-                start.elapsed().as_nanos() as u64
-            } else {
-                (out.frame_index as f64 / a.rate_hz * 1e9).round() as u64
-            };
-            if let (Some(l), Some(r)) = (log.as_mut(), out.readings) {
-                for side in Side::BOTH {
-                    let i = side.index();
-                    if let Err(e) = l.write(t_ns, side, out.seq, &r[i], &out.counts[i]) {
-                        err = Some(CliError::job(e));
-                    }
-                }
-            }
-            if let Err(e) = printer.show(out, t_ns) {
-                err = Some(CliError::job(format!("writing output: {e}")));
-            }
-        });
-        if stop || err.is_some() {
-            break;
-        }
-    }
+    let mut sink = Sink {
+        printer: &mut printer,
+        log: log.as_mut(),
+        err: None,
+    };
+    let processed = stream(&a, source.as_mut(), &mut pipeline, &mut sink);
+    let err = sink.err;
     let _ = printer.w.flush();
     if let Some(e) = err {
         return Err(e);
@@ -170,6 +131,76 @@ pub fn run(a: Args) -> Result<(), CliError> {
         s.frames, s.crc_failures, s.gaps, s.missing_frames, s.skipped_bytes
     );
     Ok(())
+}
+
+/// Where each decoded output goes: the log (when calibrated) and the
+/// printer; `err` keeps the last failure.
+struct Sink<'a, W: Write> {
+    printer: &'a mut Printer<W>,
+    log: Option<&'a mut PadLog>,
+    err: Option<CliError>,
+}
+
+impl<W: Write> Sink<'_, W> {
+    fn take(&mut self, out: &Output, t_ns: u64) {
+        if let (Some(l), Some(r)) = (self.log.as_mut(), out.readings) {
+            for side in Side::BOTH {
+                let i = side.index();
+                if let Err(e) = l.write(t_ns, side, out.seq, &r[i], &out.counts[i]) {
+                    self.err = Some(CliError::job(e));
+                }
+            }
+        }
+        if let Err(e) = self.printer.show(out, t_ns) {
+            self.err = Some(CliError::job(format!("writing output: {e}")));
+        }
+    }
+}
+
+/// Read the source through the pipeline into `sink` until it ends, fails,
+/// or `--max-frames` frames were shown; the number shown.
+fn stream<W: Write>(
+    a: &Args,
+    source: &mut dyn Read,
+    pipeline: &mut Pipeline,
+    sink: &mut Sink<'_, W>,
+) -> u64 {
+    let live = a.replay.is_none();
+    let start = Instant::now();
+    let mut buf = [0u8; 4096];
+    let max = a.max_frames.unwrap_or(u64::MAX);
+    let mut processed: u64 = 0;
+    loop {
+        let n = match read_chunk(source, &mut buf) {
+            Ok(Some(0)) => break,
+            Ok(Some(n)) => n,
+            Ok(None) => continue,
+            Err(e) => {
+                sink.err = Some(e);
+                break;
+            }
+        };
+        let mut stop = false;
+        pipeline.feed(&buf[..n], |out| {
+            if stop || sink.err.is_some() {
+                return;
+            }
+            processed += 1;
+            if out.frame_index + 1 >= max {
+                stop = true;
+            }
+            let t_ns = if live {
+                start.elapsed().as_nanos() as u64
+            } else {
+                (out.frame_index as f64 / a.rate_hz * 1e9).round() as u64
+            };
+            sink.take(out, t_ns);
+        });
+        if stop || sink.err.is_some() {
+            break;
+        }
+    }
+    processed
 }
 
 /// One read from the source: `Some(0)` at its end, `None` when a serial

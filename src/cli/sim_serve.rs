@@ -344,7 +344,6 @@ pub fn run(a: Args) -> Result<(), CliError> {
     }
     let q_start = start_posture(&robot, &plan, &calibration, a.misalign_deg)?;
     let support = a.support.resolve(&plan);
-    let settings = Settings::default();
     let scene = Scene::new(
         &robot,
         params.clone(),
@@ -352,33 +351,7 @@ pub fn run(a: Args) -> Result<(), CliError> {
         &plan.nodes[0].box_.to_isometry(),
     )
     .map_err(|e| CliError::input(format!("simulator: {e}")))?;
-    let mut body = Body {
-        robot: robot.clone(),
-        scene,
-        support,
-        seq: 0,
-        initial_force: plan.initial_force,
-        settle_band: settings.settle_band,
-        settle_time: settings.settle_time,
-        dead_zone: settings.alignment.dead_zone,
-        force_only: a.force_only,
-        calibration,
-        median: [
-            PadMedian::new(settings.median_window),
-            PadMedian::new(settings.median_window),
-        ],
-        reading: [PadReading {
-            force: 0.0,
-            cop: None,
-        }; 2],
-        drop_distance: settings.drop_distance,
-        box_z_final: plan.nodes.last().expect("checked").box_.position[2],
-        firm_since: None,
-        grasp_time: None,
-        rel0: None,
-        slip: [0.0; 2],
-        slip_open: true,
-    };
+    let body = Body::new(&a, &plan, robot.clone(), scene, support, calibration);
     let ready = json!({
         "type": "ready",
         "joints": robot.joint_names(),
@@ -393,6 +366,53 @@ pub fn run(a: Args) -> Result<(), CliError> {
         "initial_force": plan.initial_force,
         "box_z_final": body.box_z_final,
     });
+    serve(body, &ready)
+}
+
+impl Body {
+    /// The body at the start posture (`scene`), its settle rule the
+    /// executor's default settings'.
+    fn new(
+        a: &Args,
+        plan: &Plan,
+        robot: Arc<Robot>,
+        scene: Scene,
+        support: Support,
+        calibration: Calibration,
+    ) -> Self {
+        let settings = Settings::default();
+        Self {
+            robot,
+            scene,
+            support,
+            seq: 0,
+            initial_force: plan.initial_force,
+            settle_band: settings.settle_band,
+            settle_time: settings.settle_time,
+            dead_zone: settings.alignment.dead_zone,
+            force_only: a.force_only,
+            calibration,
+            median: [
+                PadMedian::new(settings.median_window),
+                PadMedian::new(settings.median_window),
+            ],
+            reading: [PadReading {
+                force: 0.0,
+                cop: None,
+            }; 2],
+            drop_distance: settings.drop_distance,
+            box_z_final: plan.nodes.last().expect("checked").box_.position[2],
+            firm_since: None,
+            grasp_time: None,
+            rel0: None,
+            slip: [0.0; 2],
+            slip_open: true,
+        }
+    }
+}
+
+/// Write `ready`, then answer each request line on stdin until it ends.
+fn serve(mut body: Body, ready: &Value) -> Result<(), CliError> {
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     let io_err = |e: std::io::Error| CliError::job(format!("stdout: {e}"));

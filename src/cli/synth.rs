@@ -121,6 +121,52 @@ pub fn run(args: Args) -> Result<(), CliError> {
 }
 
 fn calibration(a: CalibrationArgs) -> Result<(), CliError> {
+    check_calibration_args(&a)?;
+    let mut geometry = PadGeometry::default();
+    if let Some(r) = a.cell_radius {
+        geometry.load_cells.circle_radius = r;
+        geometry
+            .validate()
+            .map_err(|e| CliError::input(format!("--cell-radius: {e}")))?;
+    }
+    let biased = params_for(&a.bias_kernel)?;
+    let spec = SessionSpec {
+        samples_per_placement: a.samples,
+        params: if a.perfect {
+            SensorParams::perfect()
+        } else {
+            biased
+        },
+        tare_blocks: a.tares,
+        drift_counts: a.drift_counts,
+        times: a.times,
+        heldout_loads: if a.heldout_output.is_some() {
+            a.heldout_loads
+        } else {
+            0
+        },
+        ..SessionSpec::default()
+    };
+    let header = if a.cell_radius.is_some() {
+        recording::HeaderGeometry {
+            circle_radius: Some(geometry.load_cells.circle_radius),
+            ..Default::default()
+        }
+    } else {
+        recording::HeaderGeometry::default()
+    };
+    let (samples, heldout) = if a.perfect {
+        (perfect_samples(&geometry, &spec)?, Vec::new())
+    } else {
+        let s = generate(&geometry, &spec, a.seed).map_err(CliError::input)?;
+        (s.samples, s.heldout)
+    };
+    write_session(&a, &header, samples, heldout)
+}
+
+/// The outputs writable and the counts within their bounds; `--perfect`
+/// alone.
+fn check_calibration_args(a: &CalibrationArgs) -> Result<(), CliError> {
     for (flag, p) in [
         ("--output", Some(&a.output)),
         ("--tare-output", a.tare_output.as_ref()),
@@ -166,45 +212,17 @@ fn calibration(a: CalibrationArgs) -> Result<(), CliError> {
              --drift-counts, --times, --tare-output, --heldout-output",
         ));
     }
-    let mut geometry = PadGeometry::default();
-    if let Some(r) = a.cell_radius {
-        geometry.load_cells.circle_radius = r;
-        geometry
-            .validate()
-            .map_err(|e| CliError::input(format!("--cell-radius: {e}")))?;
-    }
-    let biased = params_for(&a.bias_kernel)?;
-    let spec = SessionSpec {
-        samples_per_placement: a.samples,
-        params: if a.perfect {
-            SensorParams::perfect()
-        } else {
-            biased
-        },
-        tare_blocks: a.tares,
-        drift_counts: a.drift_counts,
-        times: a.times,
-        heldout_loads: if a.heldout_output.is_some() {
-            a.heldout_loads
-        } else {
-            0
-        },
-        ..SessionSpec::default()
-    };
-    let header = if a.cell_radius.is_some() {
-        recording::HeaderGeometry {
-            circle_radius: Some(geometry.load_cells.circle_radius),
-            ..Default::default()
-        }
-    } else {
-        recording::HeaderGeometry::default()
-    };
-    let (samples, heldout) = if a.perfect {
-        (perfect_samples(&geometry, &spec)?, Vec::new())
-    } else {
-        let s = generate(&geometry, &spec, a.seed).map_err(CliError::input)?;
-        (s.samples, s.heldout)
-    };
+    Ok(())
+}
+
+/// Split off the unloaded rows (with `--tare-output`), render every file,
+/// then write them.
+fn write_session(
+    a: &CalibrationArgs,
+    header: &recording::HeaderGeometry,
+    samples: Vec<recording::Sample>,
+    heldout: Vec<recording::Sample>,
+) -> Result<(), CliError> {
     let (samples, tare): (Vec<_>, Vec<_>) = match &a.tare_output {
         Some(_) => samples.into_iter().partition(|s| s.weight_kg > 0.0),
         None => (samples, Vec::new()),
@@ -212,14 +230,14 @@ fn calibration(a: CalibrationArgs) -> Result<(), CliError> {
     // Render everything, then write.
     let mut files = vec![(
         &a.output,
-        recording::to_csv_with(&samples, &header),
+        recording::to_csv_with(&samples, header),
         samples.len(),
     )];
     if let Some(p) = &a.tare_output {
-        files.push((p, recording::to_csv_with(&tare, &header), tare.len()));
+        files.push((p, recording::to_csv_with(&tare, header), tare.len()));
     }
     if let Some(p) = &a.heldout_output {
-        files.push((p, recording::to_csv_with(&heldout, &header), heldout.len()));
+        files.push((p, recording::to_csv_with(&heldout, header), heldout.len()));
     }
     for (p, text, n) in files {
         write_atomic(p, text.as_bytes())

@@ -339,7 +339,6 @@ fn fan(
     omega: f64,
     quad: &QuadSettings,
 ) -> PowerEval {
-    let r = region.radius;
     let (x, w) = gauss_legendre(quad.gauss_points);
     let mut acc = FanAcc {
         c: *c,
@@ -350,16 +349,106 @@ fn fan(
         out: PowerEval::zero(),
     };
     let mut edges = Vec::with_capacity(64);
-    let cn = c.norm();
-    let theta_c = c.y.atan2(c.x);
-    let (lo, hi) = if region.is_disk() {
-        (theta_c - PI, theta_c + PI)
-    } else {
+    acc.arc(region, quad, x, w, &mut edges);
+    if !region.is_disk() {
+        acc.chord(region, quad, x, w, &mut edges);
+    }
+    acc.out
+}
+
+impl FanAcc<'_> {
+    /// The boundary arc, in panels graded towards the point nearest the CoR.
+    #[inline]
+    fn arc(
+        &mut self,
+        region: &Segment,
+        quad: &QuadSettings,
+        x: &[f64],
+        w: &[f64],
+        edges: &mut Vec<f64>,
+    ) {
+        let r = region.radius;
+        let c = self.c;
+        let cn = c.norm();
+        let theta_c = c.y.atan2(c.x);
+        let (lo, hi) = if region.is_disk() {
+            (theta_c - PI, theta_c + PI)
+        } else {
+            let alpha = region.n.y.atan2(region.n.x);
+            let phi = region.half_angle();
+            (alpha - phi, alpha + phi)
+        };
+        let t0 = closest_arc_parameter(theta_c, lo, hi);
+        let b0 = Vector2::new(r * t0.cos(), r * t0.sin());
+        let delta = if cn == 0.0 { r } else { (b0 - c).norm() };
+        graded_edges(
+            lo,
+            hi,
+            t0,
+            quad.first_panel * delta / r,
+            quad.max_panel,
+            edges,
+        );
+        for win in edges.windows(2) {
+            let (a, bnd) = (win[0], win[1]);
+            let hw = 0.5 * (bnd - a);
+            let mid = 0.5 * (a + bnd);
+            for (xi, wi) in x.iter().zip(w) {
+                let th = mid + hw * xi;
+                let (st, ct) = th.sin_cos();
+                self.add(
+                    Vector2::new(r * ct, r * st),
+                    Vector2::new(-r * st, r * ct),
+                    hw * wi,
+                );
+            }
+        }
+    }
+
+    /// A segment's chord from b(α+φ) back to b(α−φ), graded towards the
+    /// point nearest the CoR.
+    #[inline]
+    fn chord(
+        &mut self,
+        region: &Segment,
+        quad: &QuadSettings,
+        x: &[f64],
+        w: &[f64],
+        edges: &mut Vec<f64>,
+    ) {
+        let r = region.radius;
+        let c = &self.c;
         let alpha = region.n.y.atan2(region.n.x);
         let phi = region.half_angle();
-        (alpha - phi, alpha + phi)
-    };
-    // Closest arc parameter to the CoR.
+        let pa = Vector2::new(r * (alpha + phi).cos(), r * (alpha + phi).sin());
+        let pb = Vector2::new(r * (alpha - phi).cos(), r * (alpha - phi).sin());
+        let e = pb - pa;
+        let len = e.norm();
+        let u0 = ((c - pa).dot(&e) / (len * len)).clamp(0.0, 1.0);
+        let dist = (pa + e * u0 - c).norm();
+        graded_edges(
+            0.0,
+            1.0,
+            u0,
+            quad.first_panel * dist / len,
+            quad.max_panel * r / len,
+            edges,
+        );
+        for win in edges.windows(2) {
+            let hw = 0.5 * (win[1] - win[0]);
+            let mid = 0.5 * (win[0] + win[1]);
+            for (xi, wi) in x.iter().zip(w) {
+                let u = mid + hw * xi;
+                self.add(pa + e * u, e, hw * wi);
+            }
+        }
+    }
+}
+
+/// The arc parameter in `[lo, hi]` closest to the CoR's angle `theta_c`
+/// (the nearer end, going around, when it is outside the arc's range).
+#[inline]
+fn closest_arc_parameter(theta_c: f64, lo: f64, hi: f64) -> f64 {
     let mut t0 = theta_c;
     while t0 < lo {
         t0 += 2.0 * PI;
@@ -375,58 +464,7 @@ fn fan(
             lo
         };
     }
-    let b0 = Vector2::new(r * t0.cos(), r * t0.sin());
-    let delta = if cn == 0.0 { r } else { (b0 - c).norm() };
-    graded_edges(
-        lo,
-        hi,
-        t0,
-        quad.first_panel * delta / r,
-        quad.max_panel,
-        &mut edges,
-    );
-    for win in edges.windows(2) {
-        let (a, bnd) = (win[0], win[1]);
-        let hw = 0.5 * (bnd - a);
-        let mid = 0.5 * (a + bnd);
-        for (xi, wi) in x.iter().zip(w) {
-            let th = mid + hw * xi;
-            let (st, ct) = th.sin_cos();
-            acc.add(
-                Vector2::new(r * ct, r * st),
-                Vector2::new(-r * st, r * ct),
-                hw * wi,
-            );
-        }
-    }
-    if !region.is_disk() {
-        // Chord from b(α+φ) back to b(α−φ).
-        let alpha = region.n.y.atan2(region.n.x);
-        let phi = region.half_angle();
-        let pa = Vector2::new(r * (alpha + phi).cos(), r * (alpha + phi).sin());
-        let pb = Vector2::new(r * (alpha - phi).cos(), r * (alpha - phi).sin());
-        let e = pb - pa;
-        let len = e.norm();
-        let u0 = ((c - pa).dot(&e) / (len * len)).clamp(0.0, 1.0);
-        let dist = (pa + e * u0 - c).norm();
-        graded_edges(
-            0.0,
-            1.0,
-            u0,
-            quad.first_panel * dist / len,
-            quad.max_panel * r / len,
-            &mut edges,
-        );
-        for win in edges.windows(2) {
-            let hw = 0.5 * (win[1] - win[0]);
-            let mid = 0.5 * (win[0] + win[1]);
-            for (xi, wi) in x.iter().zip(w) {
-                let u = mid + hw * xi;
-                acc.add(pa + e * u, e, hw * wi);
-            }
-        }
-    }
-    acc.out
+    t0
 }
 
 #[cfg(test)]

@@ -491,31 +491,7 @@ impl Tracker {
         let mut bound: Vec<Option<bool>> = vec![None; n];
         for _ in 0..2 * n {
             let fixed: Vec<usize> = (0..n).filter(|&j| bound[j].is_some()).collect();
-            let m = n + nh + fixed.len();
-            let mut k = DMatrix::<f64>::zeros(m, m);
-            let mut r = DVector::<f64>::zeros(m);
-            k.view_mut((0, 0), (n, n))
-                .copy_from(&self.kkt.view((0, 0), (n, n)));
-            for a in 0..n {
-                r[a] = -self.rhs[a];
-            }
-            for h in 0..nh {
-                for a in 0..n {
-                    k[(n + h, a)] = self.c_mat[(h, a)];
-                    k[(a, n + h)] = self.c_mat[(h, a)];
-                }
-                r[n + h] = -self.c_val[h];
-            }
-            for (f, &j) in fixed.iter().enumerate() {
-                let row = n + nh + f;
-                k[(row, j)] = 1.0;
-                k[(j, row)] = 1.0;
-                r[row] = if bound[j] == Some(true) {
-                    robot.upper[j] - self.q[j]
-                } else {
-                    robot.lower[j] - self.q[j]
-                };
-            }
+            let (k, r) = self.active_set_system(robot, nh, &bound, &fixed);
             let x = k.lu().solve(&r)?;
             if !x.iter().all(|v| v.is_finite()) {
                 return None;
@@ -537,19 +513,9 @@ impl Tracker {
                 continue;
             }
             let d = x.rows(0, n).into_owned();
-            // The most violated free bound joins the active set.
-            let worst = (0..n)
-                .filter(|&j| bound[j].is_none())
-                .map(|j| {
-                    let v = self.q[j] + d[j];
-                    let over = (v - robot.upper[j]).max(robot.lower[j] - v);
-                    (j, over, v > robot.upper[j])
-                })
-                .filter(|&(_, over, _)| over > 0.0)
-                .max_by(|a, b| a.1.total_cmp(&b.1));
-            match worst {
+            match self.most_violated(robot, &bound, &d) {
                 None => return Some(d),
-                Some((j, _, upper)) => {
+                Some((j, upper)) => {
                     if fixed.len() + 1 + nh > n {
                         return None;
                     }
@@ -558,6 +524,67 @@ impl Tracker {
             }
         }
         None
+    }
+
+    /// The KKT system of one active-set iteration: the Hessian and
+    /// gradient from [`Self::fill_hessian`], the first `nh` hard rows as
+    /// equalities and each `fixed` joint on its `bound`.
+    #[inline]
+    fn active_set_system(
+        &self,
+        robot: &Robot,
+        nh: usize,
+        bound: &[Option<bool>],
+        fixed: &[usize],
+    ) -> (DMatrix<f64>, DVector<f64>) {
+        let n = robot.dof();
+        let m = n + nh + fixed.len();
+        let mut k = DMatrix::<f64>::zeros(m, m);
+        let mut r = DVector::<f64>::zeros(m);
+        k.view_mut((0, 0), (n, n))
+            .copy_from(&self.kkt.view((0, 0), (n, n)));
+        for a in 0..n {
+            r[a] = -self.rhs[a];
+        }
+        for h in 0..nh {
+            for a in 0..n {
+                k[(n + h, a)] = self.c_mat[(h, a)];
+                k[(a, n + h)] = self.c_mat[(h, a)];
+            }
+            r[n + h] = -self.c_val[h];
+        }
+        for (f, &j) in fixed.iter().enumerate() {
+            let row = n + nh + f;
+            k[(row, j)] = 1.0;
+            k[(j, row)] = 1.0;
+            r[row] = if bound[j] == Some(true) {
+                robot.upper[j] - self.q[j]
+            } else {
+                robot.lower[j] - self.q[j]
+            };
+        }
+        (k, r)
+    }
+
+    /// The free joint whose bound the step `d` crosses the most, and
+    /// whether that is its upper bound; `None` when `d` keeps them all.
+    #[inline]
+    fn most_violated(
+        &self,
+        robot: &Robot,
+        bound: &[Option<bool>],
+        d: &DVector<f64>,
+    ) -> Option<(usize, bool)> {
+        (0..robot.dof())
+            .filter(|&j| bound[j].is_none())
+            .map(|j| {
+                let v = self.q[j] + d[j];
+                let over = (v - robot.upper[j]).max(robot.lower[j] - v);
+                (j, over, v > robot.upper[j])
+            })
+            .filter(|&(_, over, _)| over > 0.0)
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(j, _, upper)| (j, upper))
     }
 
     /// Everything in least squares (hard rows weighted `weight_hard`).

@@ -194,6 +194,24 @@ fn ms(d: Duration) -> String {
     format!("{:.1} ms", d.as_secs_f64() * 1e3)
 }
 
+/// Resolve the bridge's address and connect to the first address that
+/// answers (the last failure when none does).
+fn open_stream(config: &NaoConfig) -> Result<TcpStream, TargetError> {
+    let (host, port) = parse_addr(&config.addr).map_err(TargetError::Connection)?;
+    let addrs: Vec<SocketAddr> = (host.as_str(), port)
+        .to_socket_addrs()
+        .map_err(|e| TargetError::Connection(format!("resolving {}: {e}", config.addr)))?
+        .collect();
+    let mut last_err = format!("{} resolves to no address", config.addr);
+    for a in &addrs {
+        match TcpStream::connect_timeout(a, config.connect_timeout) {
+            Ok(s) => return Ok(s),
+            Err(e) => last_err = format!("connecting to bridge at {a}: {e}"),
+        }
+    }
+    Err(TargetError::Connection(last_err))
+}
+
 impl NaoTarget {
     /// Connect to the bridge, exchange `hello` and check that the robot's
     /// joints are exactly `plan_joints` (same names, same order). Nothing
@@ -210,23 +228,7 @@ impl NaoTarget {
         config
             .check()
             .map_err(|e| TargetError::Connection(format!("bridge settings: {e}")))?;
-        let (host, port) = parse_addr(&config.addr).map_err(TargetError::Connection)?;
-        let addrs: Vec<SocketAddr> = (host.as_str(), port)
-            .to_socket_addrs()
-            .map_err(|e| TargetError::Connection(format!("resolving {}: {e}", config.addr)))?
-            .collect();
-        let mut last_err = format!("{} resolves to no address", config.addr);
-        let mut stream = None;
-        for a in &addrs {
-            match TcpStream::connect_timeout(a, config.connect_timeout) {
-                Ok(s) => {
-                    stream = Some(s);
-                    break;
-                }
-                Err(e) => last_err = format!("connecting to bridge at {a}: {e}"),
-            }
-        }
-        let writer = stream.ok_or(TargetError::Connection(last_err))?;
+        let writer = open_stream(&config)?;
         let io = |e: std::io::Error| TargetError::Connection(format!("bridge socket: {e}"));
         writer.set_nodelay(true).map_err(io)?;
         writer
@@ -258,12 +260,19 @@ impl NaoTarget {
             last_command: None,
             config,
         };
-        let seq = t.send(&Request::Hello {
+        t.hello()?;
+        t.check_hello(plan_joints)?;
+        Ok(t)
+    }
+
+    /// Send `hello` and keep the bridge's reply in `info`.
+    fn hello(&mut self) -> Result<(), TargetError> {
+        let seq = self.send(&Request::Hello {
             seq: 0,
-            client: t.config.client.clone(),
+            client: self.config.client.clone(),
         })?;
-        let timeout = t.config.handshake_timeout;
-        match t.await_reply(seq, "hello", timeout, false)? {
+        let timeout = self.config.handshake_timeout;
+        match self.await_reply(seq, "hello", timeout, false)? {
             Reply::Hello {
                 bridge,
                 naoqi,
@@ -272,18 +281,17 @@ impl NaoTarget {
                 heartbeat_timeout,
                 ..
             } => {
-                t.info = BridgeInfo {
+                self.info = BridgeInfo {
                     bridge,
                     naoqi,
                     joints,
                     limits,
                     heartbeat_timeout,
-                }
+                };
+                Ok(())
             }
             other => unreachable!("await_reply checked the kind: {other:?}"),
         }
-        t.check_hello(plan_joints)?;
-        Ok(t)
     }
 
     fn check_hello(&self, plan_joints: &[String]) -> Result<(), TargetError> {

@@ -183,22 +183,7 @@ pub fn write_plan_mcap(plan: &Plan, robot: &Robot, path: &Path) -> Result<(), Er
 
 /// The MCAP file's bytes (what [`write_plan_mcap`] writes).
 pub fn plan_mcap_bytes(plan: &Plan, robot: &Robot) -> Result<Vec<u8>, Error> {
-    let names = robot.joint_names();
-    if names.len() != plan.joints.len() {
-        return Err(Error::JointCount {
-            plan: plan.joints.len(),
-            robot: names.len(),
-        });
-    }
-    for (i, (p, r)) in plan.joints.iter().zip(&names).enumerate() {
-        if p != r {
-            return Err(Error::Joint {
-                index: i,
-                plan: p.clone(),
-                robot: r.to_string(),
-            });
-        }
-    }
+    check_joints(plan, robot)?;
     let frames = frames(plan)?;
     for (k, s) in plan.segments.iter().enumerate() {
         if s.from >= plan.nodes.len() {
@@ -246,24 +231,51 @@ pub fn plan_mcap_bytes(plan: &Plan, robot: &Robot) -> Result<Vec<u8>, Error> {
         sink.write(c_tf, t_ns, &transforms)?;
 
         if let Some(k) = f.node {
-            for (i, s) in plan.segments.iter().enumerate() {
-                if s.from == k {
-                    let msg = ForceReference {
-                        timestamp: stamp,
-                        segment: i,
-                        from: s.from,
-                        to: s.to,
-                        method: plan.force_method.to_string(),
-                        reference: s.force_reference,
-                        exact: s.force_exact,
-                        paper: s.force_paper,
-                    };
-                    sink.write(c_force, t_ns, &msg)?;
-                }
+            for msg in force_references(plan, k, stamp) {
+                sink.write(c_force, t_ns, &msg)?;
             }
         }
     }
     Ok(sink.finish()?.into_inner())
+}
+
+/// The plan's joints are the robot's, by name and in order.
+fn check_joints(plan: &Plan, robot: &Robot) -> Result<(), Error> {
+    let names = robot.joint_names();
+    if names.len() != plan.joints.len() {
+        return Err(Error::JointCount {
+            plan: plan.joints.len(),
+            robot: names.len(),
+        });
+    }
+    for (i, (p, r)) in plan.joints.iter().zip(&names).enumerate() {
+        if p != r {
+            return Err(Error::Joint {
+                index: i,
+                plan: p.clone(),
+                robot: r.to_string(),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The force references of the segments that start at node `k`.
+fn force_references(plan: &Plan, k: usize, stamp: Time) -> impl Iterator<Item = ForceReference> {
+    plan.segments
+        .iter()
+        .enumerate()
+        .filter(move |(_, s)| s.from == k)
+        .map(move |(i, s)| ForceReference {
+            timestamp: stamp,
+            segment: i,
+            from: s.from,
+            to: s.to,
+            method: plan.force_method.to_string(),
+            reference: s.force_reference,
+            exact: s.force_exact,
+            paper: s.force_paper,
+        })
 }
 
 /// The transforms of one frame (FK evaluated in `ws`): every drawn link

@@ -92,6 +92,42 @@ fn convert_geometry(origin: &Isometry3<f64>, g: &urdf_rs::Geometry) -> Shape {
 }
 
 fn convert(robot: &urdf_rs::Robot, path: &Path) -> Result<Tree, Error> {
+    let (mut links, link_index) = convert_links(robot, path)?;
+    let mut joint_names: HashMap<&str, ()> = HashMap::new();
+    let mut joints = Vec::with_capacity(robot.joints.len());
+    for j in &robot.joints {
+        if joint_names.insert(j.name.as_str(), ()).is_some() {
+            return Err(Error::Duplicate {
+                path: path.to_path_buf(),
+                what: "joint",
+                name: j.name.clone(),
+            });
+        }
+        let joint = convert_joint(j, &link_index, path)?;
+        let child = joint.child;
+        let index = joints.len();
+        if let Some(first) = links[child].parent_joint {
+            let first: &Joint = &joints[first];
+            return Err(Error::TwoParents {
+                path: path.to_path_buf(),
+                link: links[child].name.clone(),
+                first: first.name.clone(),
+                second: j.name.clone(),
+            });
+        }
+        links[child].parent_joint = Some(index);
+        joints.push(joint);
+    }
+    check_tree(&links, &joints, path)?;
+    Ok(Tree::new(robot.name.clone(), links, joints))
+}
+
+/// The links (no parent joints yet) and their indices by name; a name
+/// given twice is an error.
+fn convert_links<'a>(
+    robot: &'a urdf_rs::Robot,
+    path: &Path,
+) -> Result<(Vec<Link>, HashMap<&'a str, usize>), Error> {
     let mut link_index: HashMap<&str, usize> = HashMap::new();
     let mut links = Vec::with_capacity(robot.links.len());
     for l in &robot.links {
@@ -113,97 +149,77 @@ fn convert(robot: &urdf_rs::Robot, path: &Path) -> Result<Tree, Error> {
             shapes,
         });
     }
-    let mut joint_names: HashMap<&str, ()> = HashMap::new();
-    let mut joints = Vec::with_capacity(robot.joints.len());
-    for j in &robot.joints {
-        if joint_names.insert(j.name.as_str(), ()).is_some() {
-            return Err(Error::Duplicate {
-                path: path.to_path_buf(),
-                what: "joint",
-                name: j.name.clone(),
-            });
-        }
-        let find = |name: &str| {
-            link_index
-                .get(name)
-                .copied()
-                .ok_or_else(|| Error::JointLink {
-                    path: path.to_path_buf(),
-                    joint: j.name.clone(),
-                    link: name.to_string(),
-                })
-        };
-        let parent = find(&j.parent.link)?;
-        let child = find(&j.child.link)?;
-        let kind = match j.joint_type {
-            urdf_rs::JointType::Revolute => JointKind::Revolute,
-            urdf_rs::JointType::Continuous => JointKind::Continuous,
-            urdf_rs::JointType::Prismatic => JointKind::Prismatic,
-            urdf_rs::JointType::Fixed => JointKind::Fixed,
-            ref other => {
-                return Err(Error::BadJoint {
-                    path: path.to_path_buf(),
-                    joint: j.name.clone(),
-                    message: format!("unsupported joint type {other:?}"),
-                });
-            }
-        };
-        let axis = Vector3::from(j.axis.xyz.0);
-        let axis = if kind.is_movable() {
-            Unit::try_new(axis, 1e-12).ok_or_else(|| Error::BadJoint {
+    Ok((links, link_index))
+}
+
+/// One joint: its links by name, a supported type, a non-zero axis (when
+/// it moves) and ordered limits.
+fn convert_joint(
+    j: &urdf_rs::Joint,
+    link_index: &HashMap<&str, usize>,
+    path: &Path,
+) -> Result<Joint, Error> {
+    let find = |name: &str| {
+        link_index
+            .get(name)
+            .copied()
+            .ok_or_else(|| Error::JointLink {
                 path: path.to_path_buf(),
                 joint: j.name.clone(),
-                message: "axis has zero length".into(),
-            })?
-        } else {
-            Vector3::x_axis()
-        };
-        let limits = match kind {
-            JointKind::Continuous => Limits {
-                lower: f64::NEG_INFINITY,
-                upper: f64::INFINITY,
-                velocity: j.limit.velocity,
-                effort: j.limit.effort,
-            },
-            _ => Limits {
-                lower: j.limit.lower,
-                upper: j.limit.upper,
-                velocity: j.limit.velocity,
-                effort: j.limit.effort,
-            },
-        };
-        if kind.is_movable()
-            && (limits.lower > limits.upper || limits.lower.is_nan() || limits.upper.is_nan())
-        {
-            return Err(Error::BadJoint {
-                path: path.to_path_buf(),
-                joint: j.name.clone(),
-                message: format!("lower limit {} above upper {}", limits.lower, limits.upper),
-            });
-        }
-        let index = joints.len();
-        if let Some(first) = links[child].parent_joint {
-            let first: &Joint = &joints[first];
-            return Err(Error::TwoParents {
-                path: path.to_path_buf(),
-                link: links[child].name.clone(),
-                first: first.name.clone(),
-                second: j.name.clone(),
-            });
-        }
-        links[child].parent_joint = Some(index);
-        joints.push(Joint {
-            name: j.name.clone(),
-            kind,
-            origin: convert_pose(&j.origin),
-            axis,
-            parent,
-            child,
-            limits,
-        });
+                link: name.to_string(),
+            })
+    };
+    let bad = |message: String| Error::BadJoint {
+        path: path.to_path_buf(),
+        joint: j.name.clone(),
+        message,
+    };
+    let parent = find(&j.parent.link)?;
+    let child = find(&j.child.link)?;
+    let kind = match j.joint_type {
+        urdf_rs::JointType::Revolute => JointKind::Revolute,
+        urdf_rs::JointType::Continuous => JointKind::Continuous,
+        urdf_rs::JointType::Prismatic => JointKind::Prismatic,
+        urdf_rs::JointType::Fixed => JointKind::Fixed,
+        ref other => return Err(bad(format!("unsupported joint type {other:?}"))),
+    };
+    let axis = Vector3::from(j.axis.xyz.0);
+    let axis = if kind.is_movable() {
+        Unit::try_new(axis, 1e-12).ok_or_else(|| bad("axis has zero length".into()))?
+    } else {
+        Vector3::x_axis()
+    };
+    let limits = match kind {
+        JointKind::Continuous => Limits {
+            lower: f64::NEG_INFINITY,
+            upper: f64::INFINITY,
+            velocity: j.limit.velocity,
+            effort: j.limit.effort,
+        },
+        _ => Limits {
+            lower: j.limit.lower,
+            upper: j.limit.upper,
+            velocity: j.limit.velocity,
+            effort: j.limit.effort,
+        },
+    };
+    if kind.is_movable()
+        && (limits.lower > limits.upper || limits.lower.is_nan() || limits.upper.is_nan())
+    {
+        return Err(bad(format!(
+            "lower limit {} above upper {}",
+            limits.lower, limits.upper
+        )));
     }
-    check_tree(&links, &joints, path)?;
-    Ok(Tree::new(robot.name.clone(), links, joints))
+    Ok(Joint {
+        name: j.name.clone(),
+        kind,
+        origin: convert_pose(&j.origin),
+        axis,
+        parent,
+        child,
+        limits,
+    })
 }
 
 /// A URDF is a tree: exactly one root link (no parent joint), and every

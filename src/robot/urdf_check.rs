@@ -37,15 +37,12 @@ pub fn check(text: &str) -> Result<(), String> {
         ));
     }
     let mut reader = quick_xml::Reader::from_str(text);
-    let mut stack: Vec<String> = Vec::new();
-    // The joint or link being read, its `(parent, child)` presence, and
-    // where it started.
-    let mut owner: Option<Owner> = None;
-    let mut elements = 0usize;
-    let mut links = 0usize;
-    let at = |off: usize| {
-        let (l, c) = line_col(text, off);
-        format!("line {l}, column {c}")
+    let mut scan = Scan {
+        text,
+        stack: Vec::new(),
+        owner: None,
+        elements: 0,
+        links: 0,
     };
     loop {
         let before = reader.buffer_position() as usize;
@@ -55,71 +52,107 @@ pub fn check(text: &str) -> Result<(), String> {
                 let off = (reader.error_position() as usize)
                     .max(before)
                     .min(text.len());
-                return Err(format!("{}: {e}", at(off)));
+                return Err(format!("{}: {e}", scan.at(off)));
             }
         };
         match ev {
             Event::Start(ref e) | Event::Empty(ref e) => {
-                let empty = matches!(ev, Event::Empty(_));
-                elements += 1;
-                if elements > MAX_ELEMENTS {
-                    return Err(format!("{}: more than {MAX_ELEMENTS} elements", at(before)));
-                }
-                let name = String::from_utf8_lossy(e.local_name().as_ref()).into_owned();
-                if stack.len() + 1 > MAX_DEPTH {
-                    return Err(format!(
-                        "{}: elements nested more than {MAX_DEPTH} deep",
-                        at(before)
-                    ));
-                }
-                let place = at(before);
-                let in_robot = stack.len() == 1 && stack[0] == "robot";
-                if in_robot && (name == "link" || name == "joint") {
-                    if name == "link" {
-                        links += 1;
-                        if links > MAX_LINKS {
-                            return Err(format!("{place}: more than {MAX_LINKS} links"));
-                        }
-                    }
-                    let id = attr(e, "name").unwrap_or_default();
-                    if id.is_empty() {
-                        return Err(format!("{place}: <{name}> without a name attribute"));
-                    }
-                    owner = Some(Owner {
-                        kind: if name == "link" { "link" } else { "joint" },
-                        name: id,
-                        place: place.clone(),
-                        parent: false,
-                        child: false,
-                    });
-                } else if let Some(o) = owner.as_mut() {
-                    let path: Vec<&str> = stack[2..].iter().map(String::as_str).collect();
-                    check_element(o, &path, &name, e)
-                        .map_err(|m| format!("{place}: {} `{}`: <{name}> {m}", o.kind, o.name))?;
-                }
-                if empty {
-                    close(&mut owner, &name, in_robot)?;
-                } else {
-                    stack.push(name);
-                }
+                scan.start(e, matches!(ev, Event::Empty(_)), before)?;
             }
             Event::End(_) => {
-                let name = stack.pop().unwrap_or_default();
-                let in_robot = stack.len() == 1 && stack[0] == "robot";
-                close(&mut owner, &name, in_robot)?;
+                let name = scan.stack.pop().unwrap_or_default();
+                let in_robot = scan.in_robot();
+                close(&mut scan.owner, &name, in_robot)?;
             }
-            Event::Eof => {
-                return if stack.is_empty() {
-                    Ok(())
-                } else {
-                    Err(format!(
-                        "{}: unexpected end of file ({} element(s) not closed)",
-                        at(text.len()),
-                        stack.len()
-                    ))
-                };
-            }
+            Event::Eof => return scan.eof(),
             _ => {}
+        }
+    }
+}
+
+/// The state of [`check`]'s pass over the elements.
+struct Scan<'a> {
+    text: &'a str,
+    /// Names of the open elements, outermost first.
+    stack: Vec<String>,
+    /// The joint or link being read, its `(parent, child)` presence, and
+    /// where it started.
+    owner: Option<Owner>,
+    elements: usize,
+    links: usize,
+}
+
+impl Scan<'_> {
+    /// `line L, column C` of a byte offset.
+    fn at(&self, off: usize) -> String {
+        let (l, c) = line_col(self.text, off);
+        format!("line {l}, column {c}")
+    }
+
+    /// Whether the open element is `<robot>` at the top.
+    fn in_robot(&self) -> bool {
+        self.stack.len() == 1 && self.stack[0] == "robot"
+    }
+
+    /// An element starts at byte `before` (`empty`: `<e/>`, it ends too).
+    fn start(&mut self, e: &BytesStart, empty: bool, before: usize) -> Result<(), String> {
+        self.elements += 1;
+        if self.elements > MAX_ELEMENTS {
+            return Err(format!(
+                "{}: more than {MAX_ELEMENTS} elements",
+                self.at(before)
+            ));
+        }
+        let name = String::from_utf8_lossy(e.local_name().as_ref()).into_owned();
+        if self.stack.len() + 1 > MAX_DEPTH {
+            return Err(format!(
+                "{}: elements nested more than {MAX_DEPTH} deep",
+                self.at(before)
+            ));
+        }
+        let place = self.at(before);
+        let in_robot = self.in_robot();
+        if in_robot && (name == "link" || name == "joint") {
+            if name == "link" {
+                self.links += 1;
+                if self.links > MAX_LINKS {
+                    return Err(format!("{place}: more than {MAX_LINKS} links"));
+                }
+            }
+            let id = attr(e, "name").unwrap_or_default();
+            if id.is_empty() {
+                return Err(format!("{place}: <{name}> without a name attribute"));
+            }
+            self.owner = Some(Owner {
+                kind: if name == "link" { "link" } else { "joint" },
+                name: id,
+                place: place.clone(),
+                parent: false,
+                child: false,
+            });
+        } else if let Some(o) = self.owner.as_mut() {
+            let path: Vec<&str> = self.stack[2..].iter().map(String::as_str).collect();
+            check_element(o, &path, &name, e)
+                .map_err(|m| format!("{place}: {} `{}`: <{name}> {m}", o.kind, o.name))?;
+        }
+        if empty {
+            close(&mut self.owner, &name, in_robot)?;
+        } else {
+            self.stack.push(name);
+        }
+        Ok(())
+    }
+
+    /// The end of the text: every element closed.
+    fn eof(&self) -> Result<(), String> {
+        if self.stack.is_empty() {
+            Ok(())
+        } else {
+            Err(format!(
+                "{}: unexpected end of file ({} element(s) not closed)",
+                self.at(self.text.len()),
+                self.stack.len()
+            ))
         }
     }
 }

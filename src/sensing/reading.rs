@@ -306,126 +306,170 @@ impl Calibration {
     /// Check every number against its allowed range (docs/calibration.md);
     /// the error names the field, its value and the range.
     pub fn validate(&self, path: &str) -> Result<(), CalibrationFileError> {
-        let bad = |field: String, reason: String| CalibrationFileError::Value {
-            path: path.to_string(),
-            field,
-            reason,
-        };
-        let range = |field: String, v: f64, lo: f64, hi: f64, unit: &str| {
-            if v.is_finite() && (lo..=hi).contains(&v) {
-                Ok(())
-            } else {
-                Err(bad(
-                    field,
-                    format!("{v} is outside the allowed range [{lo}, {hi}] {unit}"),
-                ))
-            }
-        };
+        let v = Fields { path };
         if let Some(g) = &self.geometry {
-            let pg = PadGeometry {
-                radius: g.radius,
-                load_cells: g.load_cells.clone(),
-                ..PadGeometry::default()
-            };
-            pg.validate()
-                .map_err(|e| bad("geometry".to_string(), e.replace("pad.", "")))?;
-            if g.load_cells.count != 3 {
-                return Err(bad(
-                    "geometry.load_cells.count".to_string(),
-                    format!("{} cells, calibration supports 3", g.load_cells.count),
-                ));
-            }
+            v.geometry(g)?;
         }
         for side in Side::BOTH {
             let pc = self.pad(side);
             let n = side.name();
-            for (i, c) in pc.cells.iter().enumerate() {
-                let f = |x: &str| format!("{n}.cells[{i}].{x}");
-                if !(c.c.is_finite() && (SCALE_RANGE.0..=SCALE_RANGE.1).contains(&c.c.abs())) {
-                    return Err(bad(
-                        f("c"),
-                        format!(
-                            "{} is outside the allowed range {} <= |c| <= {} N/count",
-                            c.c, SCALE_RANGE.0, SCALE_RANGE.1
-                        ),
-                    ));
-                }
-                let dmax = 8_388_608.0 * c.c.abs();
-                range(
-                    f("d"),
-                    c.d,
-                    -dmax,
-                    dmax,
-                    "N (zero-force count in the HX711 range)",
-                )?;
-                range(f("s0"), c.s0, -8_388_608.0, 8_388_607.0, "counts")?;
-                range(
-                    f("linearity_residual_n"),
-                    c.linearity_residual_n,
-                    0.0,
-                    1e3,
-                    "N",
-                )?;
-            }
-            let t = pc.cop_correction.terms;
-            if !(1..=6).contains(&t) {
-                return Err(bad(
-                    format!("{n}.cop_correction.terms"),
-                    format!("{t} is outside the allowed range [1, 6]"),
-                ));
-            }
-            for (name, m) in [("a", &pc.cop_correction.a), ("b", &pc.cop_correction.b)] {
-                if m.len() != 3 || m.iter().any(|r| r.len() != t) {
-                    return Err(bad(
-                        format!("{n}.cop_correction.{name}"),
-                        format!("must be 3 rows (cells) of {t} coefficients (terms)"),
-                    ));
-                }
-                for (i, row) in m.iter().enumerate() {
-                    for (j, v) in row.iter().enumerate() {
-                        let lim = CORRECTION_BOUND * CORRECTION_LENGTH_M.powi(1 - j as i32);
-                        let unit = match 1 - j as i32 {
-                            1 => "m".to_string(),
-                            0 => "(unitless)".to_string(),
-                            e => format!("m^{e}"),
-                        };
-                        range(
-                            format!("{n}.cop_correction.{name}[{i}][{j}]"),
-                            *v,
-                            -lim,
-                            lim,
-                            &unit,
-                        )?;
-                    }
-                }
-            }
+            v.cells(n, pc)?;
+            v.cop_correction(n, pc)?;
             let (lo, hi) = CONTACT_THRESHOLD_RANGE;
-            range(
+            v.range(
                 format!("{n}.contact_threshold"),
                 pc.contact_threshold,
                 lo,
                 hi,
                 "N",
             )?;
-            for (i, p) in pc.cell_positions.iter().enumerate() {
-                for (k, v) in [p.x, p.y].into_iter().enumerate() {
-                    range(
-                        format!("{n}.cell_positions[{i}][{k}]"),
-                        v,
-                        -MAX_CELL_POSITION_M,
-                        MAX_CELL_POSITION_M,
-                        "m",
+            v.cell_positions(n, pc)?;
+        }
+        Ok(())
+    }
+}
+
+/// The checks of [`Calibration::validate`] on one file (`path` for messages).
+struct Fields<'a> {
+    path: &'a str,
+}
+
+impl Fields<'_> {
+    fn bad(&self, field: String, reason: String) -> CalibrationFileError {
+        CalibrationFileError::Value {
+            path: self.path.to_string(),
+            field,
+            reason,
+        }
+    }
+
+    /// `v` finite and in `[lo, hi]` (`unit` ends the message).
+    fn range(
+        &self,
+        field: String,
+        v: f64,
+        lo: f64,
+        hi: f64,
+        unit: &str,
+    ) -> Result<(), CalibrationFileError> {
+        if v.is_finite() && (lo..=hi).contains(&v) {
+            Ok(())
+        } else {
+            Err(self.bad(
+                field,
+                format!("{v} is outside the allowed range [{lo}, {hi}] {unit}"),
+            ))
+        }
+    }
+
+    /// The recorded pad geometry: a valid pad with three cells.
+    fn geometry(&self, g: &CalibrationGeometry) -> Result<(), CalibrationFileError> {
+        let pg = PadGeometry {
+            radius: g.radius,
+            load_cells: g.load_cells.clone(),
+            ..PadGeometry::default()
+        };
+        pg.validate()
+            .map_err(|e| self.bad("geometry".to_string(), e.replace("pad.", "")))?;
+        if g.load_cells.count != 3 {
+            return Err(self.bad(
+                "geometry.load_cells.count".to_string(),
+                format!("{} cells, calibration supports 3", g.load_cells.count),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Each cell's scale, zero and linearity residual (pad `n`).
+    fn cells(&self, n: &str, pc: &PadCalibration) -> Result<(), CalibrationFileError> {
+        for (i, c) in pc.cells.iter().enumerate() {
+            let f = |x: &str| format!("{n}.cells[{i}].{x}");
+            if !(c.c.is_finite() && (SCALE_RANGE.0..=SCALE_RANGE.1).contains(&c.c.abs())) {
+                return Err(self.bad(
+                    f("c"),
+                    format!(
+                        "{} is outside the allowed range {} <= |c| <= {} N/count",
+                        c.c, SCALE_RANGE.0, SCALE_RANGE.1
+                    ),
+                ));
+            }
+            let dmax = 8_388_608.0 * c.c.abs();
+            self.range(
+                f("d"),
+                c.d,
+                -dmax,
+                dmax,
+                "N (zero-force count in the HX711 range)",
+            )?;
+            self.range(f("s0"), c.s0, -8_388_608.0, 8_388_607.0, "counts")?;
+            self.range(
+                f("linearity_residual_n"),
+                c.linearity_residual_n,
+                0.0,
+                1e3,
+                "N",
+            )?;
+        }
+        Ok(())
+    }
+
+    /// The CoP correction's term count, matrix shapes and coefficients.
+    fn cop_correction(&self, n: &str, pc: &PadCalibration) -> Result<(), CalibrationFileError> {
+        let t = pc.cop_correction.terms;
+        if !(1..=6).contains(&t) {
+            return Err(self.bad(
+                format!("{n}.cop_correction.terms"),
+                format!("{t} is outside the allowed range [1, 6]"),
+            ));
+        }
+        for (name, m) in [("a", &pc.cop_correction.a), ("b", &pc.cop_correction.b)] {
+            if m.len() != 3 || m.iter().any(|r| r.len() != t) {
+                return Err(self.bad(
+                    format!("{n}.cop_correction.{name}"),
+                    format!("must be 3 rows (cells) of {t} coefficients (terms)"),
+                ));
+            }
+            for (i, row) in m.iter().enumerate() {
+                for (j, v) in row.iter().enumerate() {
+                    let lim = CORRECTION_BOUND * CORRECTION_LENGTH_M.powi(1 - j as i32);
+                    let unit = match 1 - j as i32 {
+                        1 => "m".to_string(),
+                        0 => "(unitless)".to_string(),
+                        e => format!("m^{e}"),
+                    };
+                    self.range(
+                        format!("{n}.cop_correction.{name}[{i}][{j}]"),
+                        *v,
+                        -lim,
+                        lim,
+                        &unit,
                     )?;
                 }
             }
-            let [a, b, c] = pc.cell_positions;
-            let area = 0.5 * ((b - a).perp(&(c - a))).abs();
-            if area < 1e-8 {
-                return Err(bad(
-                    format!("{n}.cell_positions"),
-                    "the three cells are (nearly) on one line: no CoP can be located".to_string(),
-                ));
+        }
+        Ok(())
+    }
+
+    /// The cell positions: bounded, and not on one line.
+    fn cell_positions(&self, n: &str, pc: &PadCalibration) -> Result<(), CalibrationFileError> {
+        for (i, p) in pc.cell_positions.iter().enumerate() {
+            for (k, v) in [p.x, p.y].into_iter().enumerate() {
+                self.range(
+                    format!("{n}.cell_positions[{i}][{k}]"),
+                    v,
+                    -MAX_CELL_POSITION_M,
+                    MAX_CELL_POSITION_M,
+                    "m",
+                )?;
             }
+        }
+        let [a, b, c] = pc.cell_positions;
+        let area = 0.5 * ((b - a).perp(&(c - a))).abs();
+        if area < 1e-8 {
+            return Err(self.bad(
+                format!("{n}.cell_positions"),
+                "the three cells are (nearly) on one line: no CoP can be located".to_string(),
+            ));
         }
         Ok(())
     }

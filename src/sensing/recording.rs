@@ -215,46 +215,8 @@ fn header_comment(
 fn parse_inner(text: &str, require_truth: bool) -> Result<Recording, RecordingError> {
     let mut header = HeaderGeometry::default();
     let mut lines = text.lines().enumerate();
-    let names: Vec<&str> = loop {
-        let (k, l) = lines.next().ok_or(RecordingError::Empty)?;
-        let t = l.trim();
-        if t.is_empty() {
-            continue;
-        }
-        if let Some(body) = t.strip_prefix('#') {
-            header_comment(k + 1, body, &mut header)?;
-            continue;
-        }
-        break t.split(',').map(str::trim).collect();
-    };
-    // index[0..7] = COLUMNS, index[7] = t_s.
-    let mut index = [usize::MAX; 8];
-    for (k, n) in names.iter().enumerate() {
-        let c = if *n == TIME_COLUMN {
-            7
-        } else {
-            COLUMNS
-                .iter()
-                .position(|c| c == n)
-                .ok_or_else(|| RecordingError::UnknownColumn(n.to_string()))?
-        };
-        if index[c] != usize::MAX {
-            return Err(RecordingError::DuplicateColumn(n.to_string()));
-        }
-        index[c] = k;
-    }
-    let has_truth = (1..4).all(|c| index[c] != usize::MAX);
-    for (c, &i) in index[..7].iter().enumerate() {
-        let optional = !require_truth && (1..4).contains(&c);
-        if i == usize::MAX && !optional {
-            return Err(RecordingError::MissingColumn(COLUMNS[c]));
-        }
-    }
-    if !require_truth && !has_truth && (1..4).any(|c| index[c] != usize::MAX) {
-        let c = (1..4).find(|&c| index[c] == usize::MAX).unwrap_or(1);
-        return Err(RecordingError::MissingColumn(COLUMNS[c]));
-    }
-    let has_time = index[7] != usize::MAX;
+    let names = header_row(&mut lines, &mut header)?;
+    let cols = Columns::of(&names, require_truth)?;
     let mut out = Vec::new();
     for (k, l) in lines {
         let line = k + 1;
@@ -265,73 +227,120 @@ fn parse_inner(text: &str, require_truth: bool) -> Result<Recording, RecordingEr
         if out.len() >= MAX_ROWS {
             return Err(RecordingError::TooManyRows);
         }
+        out.push(cols.sample(line, l, names.len())?);
+    }
+    if out.is_empty() {
+        return Err(RecordingError::NoRows);
+    }
+    Ok(Recording {
+        samples: out,
+        header,
+        has_time: cols.has_time,
+        has_truth: cols.has_truth,
+    })
+}
+
+/// Read up to the header row (blank lines skipped, `# key: value`
+/// comments into `header`); its column names.
+fn header_row<'a>(
+    lines: &mut impl Iterator<Item = (usize, &'a str)>,
+    header: &mut HeaderGeometry,
+) -> Result<Vec<&'a str>, RecordingError> {
+    loop {
+        let (k, l) = lines.next().ok_or(RecordingError::Empty)?;
+        let t = l.trim();
+        if t.is_empty() {
+            continue;
+        }
+        if let Some(body) = t.strip_prefix('#') {
+            header_comment(k + 1, body, header)?;
+            continue;
+        }
+        return Ok(t.split(',').map(str::trim).collect());
+    }
+}
+
+/// Where each column is in a row.
+struct Columns {
+    /// index[0..7] = COLUMNS, index[7] = t_s (`usize::MAX`: absent).
+    index: [usize; 8],
+    has_truth: bool,
+    has_time: bool,
+}
+
+impl Columns {
+    /// The header row's columns: each known, none twice, all required
+    /// ones present (the weight and hole columns all or none unless
+    /// `require_truth`).
+    fn of(names: &[&str], require_truth: bool) -> Result<Self, RecordingError> {
+        let mut index = [usize::MAX; 8];
+        for (k, n) in names.iter().enumerate() {
+            let c = if *n == TIME_COLUMN {
+                7
+            } else {
+                COLUMNS
+                    .iter()
+                    .position(|c| c == n)
+                    .ok_or_else(|| RecordingError::UnknownColumn(n.to_string()))?
+            };
+            if index[c] != usize::MAX {
+                return Err(RecordingError::DuplicateColumn(n.to_string()));
+            }
+            index[c] = k;
+        }
+        let has_truth = (1..4).all(|c| index[c] != usize::MAX);
+        for (c, &i) in index[..7].iter().enumerate() {
+            let optional = !require_truth && (1..4).contains(&c);
+            if i == usize::MAX && !optional {
+                return Err(RecordingError::MissingColumn(COLUMNS[c]));
+            }
+        }
+        if !require_truth && !has_truth && (1..4).any(|c| index[c] != usize::MAX) {
+            let c = (1..4).find(|&c| index[c] == usize::MAX).unwrap_or(1);
+            return Err(RecordingError::MissingColumn(COLUMNS[c]));
+        }
+        Ok(Self {
+            index,
+            has_truth,
+            has_time: index[7] != usize::MAX,
+        })
+    }
+
+    /// One data row (`line` its 1-based number, `fields` the header's
+    /// column count).
+    fn sample(&self, line: usize, l: &str, fields: usize) -> Result<Sample, RecordingError> {
         let f: Vec<&str> = l.split(',').map(str::trim).collect();
-        if f.len() != names.len() {
+        if f.len() != fields {
             return Err(RecordingError::FieldCount {
                 line,
-                expected: names.len(),
+                expected: fields,
                 found: f.len(),
             });
         }
-        let name = |c: usize| if c == 7 { TIME_COLUMN } else { COLUMNS[c] };
-        let num = |c: usize, lo: f64, hi: f64, what: &str| -> Result<f64, RecordingError> {
-            let s = f[index[c]];
-            let v: f64 = s.parse().map_err(|_| RecordingError::Value {
-                line,
-                column: name(c),
-                reason: format!("not a number: {s:?}"),
-            })?;
-            if !v.is_finite() {
-                return Err(RecordingError::Value {
-                    line,
-                    column: name(c),
-                    reason: format!("not finite: {s:?}"),
-                });
-            }
-            if !(lo..=hi).contains(&v) {
-                return Err(RecordingError::Value {
-                    line,
-                    column: name(c),
-                    reason: format!("{s} is outside {what}"),
-                });
-            }
-            Ok(v)
+        let row = Row {
+            line,
+            fields: f,
+            index: &self.index,
         };
-        let pad_s = f[index[0]];
+        let pad_s = row.text(0);
         let pad = Side::from_name(pad_s).ok_or_else(|| RecordingError::Value {
             line,
             column: "pad",
             reason: format!("unknown pad {pad_s:?} (expected \"left\" or \"right\")"),
         })?;
-        let (weight_kg, hole) = if has_truth {
-            let s = f[index[1]];
-            if s.parse::<f64>().is_ok_and(|w| w < 0.0) {
-                return Err(RecordingError::Value {
-                    line,
-                    column: "weight_kg",
-                    reason: format!("negative weight {s}"),
-                });
-            }
-            let w = num(1, 0.0, MAX_WEIGHT_KG, "the allowed range [0, 100] kg")?;
-            let hr = "the allowed range [-1, 1] m";
-            (
-                w,
-                [
-                    num(2, -MAX_HOLE_M, MAX_HOLE_M, hr)?,
-                    num(3, -MAX_HOLE_M, MAX_HOLE_M, hr)?,
-                ],
-            )
+        let (weight_kg, hole) = if self.has_truth {
+            row.truth()?
         } else {
             (0.0, [0.0, 0.0])
         };
         let cr = "the HX711 range [-8388608, 8388607] counts";
         let counts = [
-            num(4, COUNT_MIN, COUNT_MAX, cr)?,
-            num(5, COUNT_MIN, COUNT_MAX, cr)?,
-            num(6, COUNT_MIN, COUNT_MAX, cr)?,
+            row.num(4, COUNT_MIN, COUNT_MAX, cr)?,
+            row.num(5, COUNT_MIN, COUNT_MAX, cr)?,
+            row.num(6, COUNT_MIN, COUNT_MAX, cr)?,
         ];
-        let t_s = if has_time {
-            Some(num(
+        let t_s = if self.has_time {
+            Some(row.num(
                 7,
                 -MAX_TIME_S,
                 MAX_TIME_S,
@@ -340,24 +349,77 @@ fn parse_inner(text: &str, require_truth: bool) -> Result<Recording, RecordingEr
         } else {
             None
         };
-        out.push(Sample {
+        Ok(Sample {
             line,
             pad,
             weight_kg,
             hole,
             counts,
             t_s,
-        });
+        })
     }
-    if out.is_empty() {
-        return Err(RecordingError::NoRows);
+}
+
+/// One data row's fields.
+struct Row<'a> {
+    line: usize,
+    fields: Vec<&'a str>,
+    index: &'a [usize; 8],
+}
+
+impl Row<'_> {
+    /// Column `c`'s text (`c` as in [`Columns::index`]).
+    fn text(&self, c: usize) -> &str {
+        self.fields[self.index[c]]
     }
-    Ok(Recording {
-        samples: out,
-        header,
-        has_time,
-        has_truth,
-    })
+
+    /// Column `c` as a finite number in `[lo, hi]` (`what` names the range).
+    fn num(&self, c: usize, lo: f64, hi: f64, what: &str) -> Result<f64, RecordingError> {
+        let line = self.line;
+        let column = if c == 7 { TIME_COLUMN } else { COLUMNS[c] };
+        let s = self.text(c);
+        let v: f64 = s.parse().map_err(|_| RecordingError::Value {
+            line,
+            column,
+            reason: format!("not a number: {s:?}"),
+        })?;
+        if !v.is_finite() {
+            return Err(RecordingError::Value {
+                line,
+                column,
+                reason: format!("not finite: {s:?}"),
+            });
+        }
+        if !(lo..=hi).contains(&v) {
+            return Err(RecordingError::Value {
+                line,
+                column,
+                reason: format!("{s} is outside {what}"),
+            });
+        }
+        Ok(v)
+    }
+
+    /// The weight and hole columns.
+    fn truth(&self) -> Result<(f64, [f64; 2]), RecordingError> {
+        let s = self.text(1);
+        if s.parse::<f64>().is_ok_and(|w| w < 0.0) {
+            return Err(RecordingError::Value {
+                line: self.line,
+                column: "weight_kg",
+                reason: format!("negative weight {s}"),
+            });
+        }
+        let w = self.num(1, 0.0, MAX_WEIGHT_KG, "the allowed range [0, 100] kg")?;
+        let hr = "the allowed range [-1, 1] m";
+        Ok((
+            w,
+            [
+                self.num(2, -MAX_HOLE_M, MAX_HOLE_M, hr)?,
+                self.num(3, -MAX_HOLE_M, MAX_HOLE_M, hr)?,
+            ],
+        ))
+    }
 }
 
 /// Write samples as CSV (canonical column order). Counts that are whole
