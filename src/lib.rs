@@ -7,7 +7,7 @@
 //! (simulator or robot), with pad sensing and calibration feeding the
 //! controller. The CLI (`cli`) knows every module; no module depends on it.
 
-mod check;
+pub mod check;
 pub mod cli;
 pub mod contact;
 pub mod control;

@@ -7,6 +7,8 @@
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
+use crate::check::{Invalid, ensure, invalid, rule};
+
 /// Which arm / pad.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Side {
@@ -149,66 +151,89 @@ impl PadGeometry {
             .collect()
     }
 
-    /// Check the geometry is physically meaningful; the message names the field.
-    pub fn validate(&self) -> Result<(), String> {
+    /// Check the geometry is physically meaningful; the error names the
+    /// field (`pad.radius must be in [0.001, 0.5] m, got 0.9`).
+    pub fn validate(&self) -> Result<(), Invalid> {
         // Bounds on counts (documented in docs/robot-config.md) keep every
         // per-cell and per-hole allocation small.
         let pos = |v: f64| v.is_finite() && v > 0.0;
-        if !(self.radius.is_finite() && (0.001..=0.5).contains(&self.radius)) {
-            return Err(format!(
-                "pad.radius must be in [0.001, 0.5] m, got {}",
-                self.radius
-            ));
-        }
+        let bad = |field: &str, expected: String, value: &dyn std::fmt::Display| {
+            invalid(field, expected, value).sentence()
+        };
+        ensure(
+            self.radius.is_finite() && (0.001..=0.5).contains(&self.radius),
+            || {
+                bad(
+                    "pad.radius",
+                    "must be in [0.001, 0.5] m".into(),
+                    &self.radius,
+                )
+            },
+        )?;
         let l = &self.load_cells;
-        if !(3..=MAX_LOAD_CELLS).contains(&l.count) {
-            return Err(format!(
-                "pad.load_cells.count must be in 3..={MAX_LOAD_CELLS} (3 locate a CoP), got {}",
-                l.count
-            ));
-        }
-        if !pos(l.circle_radius) || l.circle_radius >= self.radius {
-            return Err(format!(
-                "pad.load_cells.circle_radius must be in (0, radius = {}) m, got {}",
-                self.radius, l.circle_radius
-            ));
-        }
-        if !l.first_angle_deg.is_finite() {
-            return Err("pad.load_cells.first_angle_deg must be finite".into());
-        }
-        if self.holes.len() > MAX_HOLE_RINGS {
-            return Err(format!(
-                "pad.holes: at most {MAX_HOLE_RINGS} rings, got {}",
-                self.holes.len()
-            ));
-        }
+        ensure((3..=MAX_LOAD_CELLS).contains(&l.count), || {
+            bad(
+                "pad.load_cells.count",
+                format!("must be in 3..={MAX_LOAD_CELLS} (3 locate a CoP)"),
+                &l.count,
+            )
+        })?;
+        ensure(
+            pos(l.circle_radius) && l.circle_radius < self.radius,
+            || {
+                bad(
+                    "pad.load_cells.circle_radius",
+                    format!("must be in (0, radius = {}) m", self.radius),
+                    &l.circle_radius,
+                )
+            },
+        )?;
+        ensure(l.first_angle_deg.is_finite(), || {
+            rule("pad.load_cells.first_angle_deg", "must be finite").sentence()
+        })?;
+        ensure(self.holes.len() <= MAX_HOLE_RINGS, || {
+            invalid(
+                "pad.holes",
+                format!("at most {MAX_HOLE_RINGS} rings"),
+                self.holes.len(),
+            )
+        })?;
         for (i, h) in self.holes.iter().enumerate() {
-            if !(1..=MAX_HOLES_PER_RING).contains(&h.count) {
-                return Err(format!(
-                    "pad.holes[{i}].count must be in 1..={MAX_HOLES_PER_RING}, got {}",
-                    h.count
-                ));
-            }
-            if !(h.radius.is_finite() && h.radius >= 0.0 && h.radius < self.radius) {
-                return Err(format!(
-                    "pad.holes[{i}].radius must be in [0, radius = {}) m, got {}",
-                    self.radius, h.radius
-                ));
-            }
+            ensure((1..=MAX_HOLES_PER_RING).contains(&h.count), || {
+                bad(
+                    &format!("pad.holes[{i}].count"),
+                    format!("must be in 1..={MAX_HOLES_PER_RING}"),
+                    &h.count,
+                )
+            })?;
+            ensure(
+                h.radius.is_finite() && h.radius >= 0.0 && h.radius < self.radius,
+                || {
+                    bad(
+                        &format!("pad.holes[{i}].radius"),
+                        format!("must be in [0, radius = {}) m", self.radius),
+                        &h.radius,
+                    )
+                },
+            )?;
         }
-        if !(self.mount_limit_deg > 0.0 && self.mount_limit_deg < 90.0) {
-            return Err(format!(
-                "pad.mount_limit_deg must be in (0, 90), got {}",
-                self.mount_limit_deg
-            ));
-        }
-        if !pos(self.mount_stiffness) {
-            return Err(format!(
-                "pad.mount_stiffness must be > 0 N·m/rad, got {}",
-                self.mount_stiffness
-            ));
-        }
-        Ok(())
+        ensure(
+            self.mount_limit_deg > 0.0 && self.mount_limit_deg < 90.0,
+            || {
+                bad(
+                    "pad.mount_limit_deg",
+                    "must be in (0, 90)".into(),
+                    &self.mount_limit_deg,
+                )
+            },
+        )?;
+        ensure(pos(self.mount_stiffness), || {
+            bad(
+                "pad.mount_stiffness",
+                "must be > 0 N·m/rad".into(),
+                &self.mount_stiffness,
+            )
+        })
     }
 }
 
@@ -236,6 +261,11 @@ mod tests {
     fn validate_names_the_field() {
         let mut g = PadGeometry::default();
         g.load_cells.circle_radius = 0.03;
-        assert!(g.validate().unwrap_err().contains("circle_radius"));
+        let e = g.validate().unwrap_err();
+        assert_eq!(e.field, "pad.load_cells.circle_radius");
+        assert_eq!(
+            e.to_string(),
+            "pad.load_cells.circle_radius must be in (0, radius = 0.025) m, got 0.03"
+        );
     }
 }

@@ -7,6 +7,9 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+/// A task field that does not hold what it must (`field: expected, got value`).
+pub use crate::check::Invalid;
+use crate::check::{ensure, invalid, rule};
 use crate::plan::sqp;
 
 /// Errors reading or validating a task.
@@ -425,50 +428,6 @@ fn within(v: &[f64], bound: f64) -> bool {
     v.iter().all(|x| x.is_finite() && x.abs() <= bound)
 }
 
-/// A task field that does not hold what it must: which field, what it
-/// holds, what it must be.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{field}: {expected}{}", got(.value))]
-pub struct Invalid {
-    /// Dotted path of the field (`box.mass`, `motion.via[2].translation`).
-    pub field: String,
-    /// What the field holds (`None` when the fault is the combination of
-    /// fields).
-    pub value: Option<String>,
-    /// What the field must hold.
-    pub expected: String,
-}
-
-fn got(value: &Option<String>) -> String {
-    value
-        .as_ref()
-        .map(|v| format!(", got {v}"))
-        .unwrap_or_default()
-}
-
-/// `field` holds `value` instead of `expected`.
-fn invalid(field: &str, expected: String, value: impl std::fmt::Display) -> Invalid {
-    Invalid {
-        field: field.to_string(),
-        value: Some(value.to_string()),
-        expected,
-    }
-}
-
-/// A rule on how `field`'s parts combine.
-fn rule(field: &str, expected: &str) -> Invalid {
-    Invalid {
-        field: field.to_string(),
-        value: None,
-        expected: expected.to_string(),
-    }
-}
-
-/// `Err(fault())` unless `ok`.
-fn ensure(ok: bool, fault: impl FnOnce() -> Invalid) -> Result<(), Invalid> {
-    if ok { Ok(()) } else { Err(fault()) }
-}
-
 /// A position or displacement (m) within ±[`MAX_REACH_M`].
 fn reach(field: &str, v: &[f64; 3]) -> Result<(), Invalid> {
     ensure(within(v, MAX_REACH_M), || {
@@ -625,10 +584,11 @@ fn validate_weights(w: &Weights) -> Result<(), Invalid> {
             Weight::All(v) => ok(*v),
             Weight::PerJoint(v) => v.iter().all(|x| ok(*x)),
         };
-        ensure(ok, || Invalid {
-            field: name.to_string(),
-            value: None,
-            expected: format!("weights must be finite and in [0, {MAX_WEIGHT:e}]"),
+        ensure(ok, || {
+            rule(
+                name,
+                format!("weights must be finite and in [0, {MAX_WEIGHT:e}]"),
+            )
         })?;
     }
     Ok(())
@@ -736,11 +696,7 @@ fn validate_timing(tm: &TimingSpec) -> Result<(), Invalid> {
 }
 
 fn validate_solver(s: &sqp::Settings) -> Result<(), Invalid> {
-    s.validate().map_err(|m| Invalid {
-        field: "solver".into(),
-        value: None,
-        expected: m,
-    })?;
+    s.validate().map_err(|m| rule("solver", m))?;
     ensure((1..=1000).contains(&s.qp_max_iter), || {
         invalid(
             "solver.qp_max_iter",

@@ -31,6 +31,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Unit, Vector2, Vector3};
 
+use crate::check::{Invalid, ensure, invalid, rule};
 use crate::contact::grasp::{GRAVITY, GraspInput, GraspSettings, PadContact};
 use crate::control::tracking::{PadCommand, Tracker};
 use crate::control::{alignment, force, ls_update, tracking};
@@ -147,32 +148,28 @@ impl Default for Settings {
 }
 
 impl Settings {
-    /// Check every field; the message names it.
-    pub fn validate(&self) -> Result<(), String> {
+    /// Check every field; the error names it.
+    pub fn validate(&self) -> Result<(), SettingsError> {
         let pos = |v: f64| v.is_finite() && v > 0.0;
-        if !(pos(self.rate) && self.rate <= 1000.0) {
-            return Err(format!("rate must be in (0, 1000] Hz, got {}", self.rate));
-        }
-        if !(self.approach_gap.is_finite() && self.approach_gap > 0.0 && self.approach_gap <= 0.05)
-        {
-            return Err(format!(
-                "approach_gap must be in (0, 0.05] m, got {}",
-                self.approach_gap
-            ));
-        }
-        if !(self.misalign_deg.is_finite() && self.misalign_deg.abs() <= 30.0) {
-            return Err(format!(
-                "misalign_deg must be within ±30, got {}",
-                self.misalign_deg
-            ));
-        }
-        if let Some(f) = self.force_override
-            && !(pos(f) && f > self.force.f_d1)
-        {
-            return Err(format!(
-                "force must be above f_d1 = {} N, got {f}",
-                self.force.f_d1
-            ));
+        let bad = |field: &str, expected: &str, value: f64| {
+            invalid(field, expected.to_string(), value).sentence()
+        };
+        ensure(pos(self.rate) && self.rate <= 1000.0, || {
+            bad("rate", "must be in (0, 1000] Hz", self.rate)
+        })?;
+        ensure(
+            self.approach_gap.is_finite() && self.approach_gap > 0.0 && self.approach_gap <= 0.05,
+            || bad("approach_gap", "must be in (0, 0.05] m", self.approach_gap),
+        )?;
+        ensure(
+            self.misalign_deg.is_finite() && self.misalign_deg.abs() <= 30.0,
+            || bad("misalign_deg", "must be within ±30", self.misalign_deg),
+        )?;
+        if let Some(f) = self.force_override {
+            ensure(pos(f) && f > self.force.f_d1, || {
+                let expected = format!("must be above f_d1 = {} N", self.force.f_d1);
+                invalid("force", expected, f).sentence()
+            })?;
         }
         for (name, v) in [
             ("settle_band", self.settle_band),
@@ -185,31 +182,36 @@ impl Settings {
             ("drop_distance", self.drop_distance),
             ("ls_safety_factor", self.ls_safety_factor),
         ] {
-            if !pos(v) {
-                return Err(format!("{name} must be > 0, got {v}"));
-            }
+            ensure(pos(v), || bad(name, "must be > 0", v))?;
         }
-        if !(self.hold_time.is_finite() && self.hold_time >= 0.0) {
-            return Err(format!("hold_time must be >= 0, got {}", self.hold_time));
-        }
-        if !(0.0..1.0).contains(&self.ls_mu_margin) {
-            return Err(format!(
-                "ls_mu_margin must be in [0, 1), got {}",
-                self.ls_mu_margin
-            ));
-        }
-        if self.watchdog_periods == 0 {
-            return Err("watchdog_periods must be >= 1".into());
-        }
-        if self.median_window == 0 {
-            return Err("median_window must be >= 1".into());
-        }
-        self.force.validate().map_err(|e| e.to_string())?;
-        self.alignment.validate().map_err(|e| e.to_string())?;
-        self.ls.validate().map_err(|e| e.to_string())?;
-        self.tracking.validate().map_err(|e| e.to_string())?;
+        ensure(self.hold_time.is_finite() && self.hold_time >= 0.0, || {
+            bad("hold_time", "must be >= 0", self.hold_time)
+        })?;
+        ensure((0.0..1.0).contains(&self.ls_mu_margin), || {
+            bad("ls_mu_margin", "must be in [0, 1)", self.ls_mu_margin)
+        })?;
+        ensure(self.watchdog_periods != 0, || {
+            rule("watchdog_periods", "must be >= 1").sentence()
+        })?;
+        ensure(self.median_window != 0, || {
+            rule("median_window", "must be >= 1").sentence()
+        })?;
+        self.force.validate()?;
+        self.alignment.validate()?;
+        self.ls.validate()?;
+        self.tracking.validate()?;
         Ok(())
     }
+}
+
+/// Why [`Settings`] are refused: one of the executor's own fields, or a
+/// control loop's (`Display` names the field).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SettingsError {
+    #[error(transparent)]
+    Invalid(#[from] Invalid),
+    #[error(transparent)]
+    Control(#[from] crate::control::Error),
 }
 
 /// Why a run could not start: the plan, settings or calibration do not fit
@@ -547,7 +549,9 @@ fn lerp(a: &[f64], b: &[f64], s: f64) -> Vec<f64> {
 /// `ExecError::Input`; a run that fails after moving returns `Ok` with
 /// `Outcome::error` set, so its metrics and log survive.
 pub fn execute<'a>(job: Job<'a>, io: RunIo<'a>) -> Result<Outcome, ExecError> {
-    job.settings.validate().map_err(ExecError::Input)?;
+    job.settings
+        .validate()
+        .map_err(|e| ExecError::Input(e.to_string()))?;
     check_plan(job.plan, job.robot, io.target.joint_names())?;
     check_forces(job.plan, job.settings)?;
     Ok(Run::new(job, io)?.execute())

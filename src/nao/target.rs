@@ -26,6 +26,7 @@ use std::time::{Duration, Instant};
 
 use super::pads::PadSource;
 use super::protocol::{self, MAX_LINE, Reply, Request};
+use crate::check::{Invalid, ensure, invalid, rule};
 use crate::exec::target::{Observation, PadSample, Target, TargetError};
 use crate::pad::Side;
 
@@ -92,7 +93,7 @@ impl NaoConfig {
         }
     }
 
-    fn check(&self) -> Result<(), String> {
+    fn check(&self) -> Result<(), Invalid> {
         for (name, d) in [
             ("period", self.period),
             ("connect_timeout", self.connect_timeout),
@@ -100,17 +101,19 @@ impl NaoConfig {
             ("read_timeout", self.read_timeout),
             ("write_timeout", self.write_timeout),
         ] {
-            if d.is_zero() {
-                return Err(format!("{name} must be > 0"));
-            }
+            ensure(!d.is_zero(), || rule(name, "must be > 0").sentence())?;
         }
-        if !(self.speed_fraction > 0.0 && self.speed_fraction <= 1.0) {
-            return Err(format!(
-                "speed_fraction must be in (0, 1], got {}",
-                self.speed_fraction
-            ));
-        }
-        Ok(())
+        ensure(
+            self.speed_fraction > 0.0 && self.speed_fraction <= 1.0,
+            || {
+                invalid(
+                    "speed_fraction",
+                    "must be in (0, 1]".into(),
+                    self.speed_fraction,
+                )
+                .sentence()
+            },
+        )
     }
 }
 

@@ -9,6 +9,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use super::Error;
+use crate::check::{Invalid, ensure, invalid};
 use crate::pad::PadGeometry;
 
 /// Top level of a robot configuration file.
@@ -59,16 +60,20 @@ impl GripLimits {
         Self::REFERENCE_FRACTION * self.force_ceiling
     }
 
-    /// Check the values; the message names the field.
-    pub fn validate(&self) -> Result<(), String> {
+    /// Check the values; the error names the field.
+    pub fn validate(&self) -> Result<(), Invalid> {
         let (lo, hi) = Self::CEILING_RANGE;
-        if !(self.force_ceiling.is_finite() && (lo..=hi).contains(&self.force_ceiling)) {
-            return Err(format!(
-                "grip.force_ceiling must be in [{lo}, {hi}] N, got {}",
-                self.force_ceiling
-            ));
-        }
-        Ok(())
+        ensure(
+            self.force_ceiling.is_finite() && (lo..=hi).contains(&self.force_ceiling),
+            || {
+                invalid(
+                    "grip.force_ceiling",
+                    format!("must be in [{lo}, {hi}] N"),
+                    self.force_ceiling,
+                )
+                .sentence()
+            },
+        )
     }
 }
 

@@ -100,12 +100,12 @@ impl Robot {
         config.pad.validate().map_err(|m| Error::Invalid {
             path: p(),
             field: "pad".into(),
-            message: m,
+            message: m.to_string(),
         })?;
         config.grip.validate().map_err(|m| Error::Invalid {
             path: p(),
             field: "grip".into(),
-            message: m,
+            message: m.to_string(),
         })?;
         let base = tree.link(&config.base_link).ok_or_else(|| Error::Unknown {
             path: p(),

@@ -229,7 +229,9 @@ pub fn fit(
     geometry: &PadGeometry,
     settings: &FitSettings,
 ) -> Result<CalibrationFit, CalibrateError> {
-    geometry.validate().map_err(CalibrateError::Geometry)?;
+    geometry
+        .validate()
+        .map_err(|e| CalibrateError::Geometry(e.to_string()))?;
     let cells = three_cells(geometry).map_err(|e| CalibrateError::Geometry(e.to_string()))?;
     if !(1..=6).contains(&settings.terms) {
         return Err(CalibrateError::Terms(settings.terms));

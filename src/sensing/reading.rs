@@ -370,7 +370,7 @@ impl Fields<'_> {
             ..PadGeometry::default()
         };
         pg.validate()
-            .map_err(|e| self.bad("geometry".to_string(), e.replace("pad.", "")))?;
+            .map_err(|e| self.bad("geometry".to_string(), e.to_string().replace("pad.", "")))?;
         if g.load_cells.count != 3 {
             return Err(self.bad(
                 "geometry.load_cells.count".to_string(),

@@ -313,9 +313,9 @@ struct Resultant {
 
 impl ContactModel {
     pub fn new(geometry: &PadGeometry, params: ContactParams) -> Result<Self, SimError> {
-        geometry.validate().map_err(|reason| SimError::Param {
+        geometry.validate().map_err(|e| SimError::Param {
             field: "pad",
-            reason,
+            reason: e.to_string(),
         })?;
         params.validate()?;
         let cells = three_cells(geometry)?;
