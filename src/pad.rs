@@ -127,6 +127,12 @@ impl Default for PadGeometry {
     }
 }
 
+/// `field` holds `value` instead of `expected`, worded as one sentence
+/// (`pad.radius must be in [0.001, 0.5] m, got 0.9`).
+fn bad(field: &str, expected: String, value: impl std::fmt::Display) -> Invalid {
+    invalid(field, expected, value).sentence()
+}
+
 fn ring(count: usize, radius: f64, first_angle_deg: f64) -> Vec<Vector2<f64>> {
     (0..count)
         .map(|i| {
@@ -157,16 +163,13 @@ impl PadGeometry {
         // Bounds on counts (documented in docs/robot-config.md) keep every
         // per-cell and per-hole allocation small.
         let pos = |v: f64| v.is_finite() && v > 0.0;
-        let bad = |field: &str, expected: String, value: &dyn std::fmt::Display| {
-            invalid(field, expected, value).sentence()
-        };
         ensure(
             self.radius.is_finite() && (0.001..=0.5).contains(&self.radius),
             || {
                 bad(
                     "pad.radius",
                     "must be in [0.001, 0.5] m".into(),
-                    &self.radius,
+                    self.radius,
                 )
             },
         )?;
@@ -175,7 +178,7 @@ impl PadGeometry {
             bad(
                 "pad.load_cells.count",
                 format!("must be in 3..={MAX_LOAD_CELLS} (3 locate a CoP)"),
-                &l.count,
+                l.count,
             )
         })?;
         ensure(
@@ -184,13 +187,35 @@ impl PadGeometry {
                 bad(
                     "pad.load_cells.circle_radius",
                     format!("must be in (0, radius = {}) m", self.radius),
-                    &l.circle_radius,
+                    l.circle_radius,
                 )
             },
         )?;
         ensure(l.first_angle_deg.is_finite(), || {
             rule("pad.load_cells.first_angle_deg", "must be finite").sentence()
         })?;
+        self.validate_holes()?;
+        ensure(
+            self.mount_limit_deg > 0.0 && self.mount_limit_deg < 90.0,
+            || {
+                bad(
+                    "pad.mount_limit_deg",
+                    "must be in (0, 90)".into(),
+                    self.mount_limit_deg,
+                )
+            },
+        )?;
+        ensure(pos(self.mount_stiffness), || {
+            bad(
+                "pad.mount_stiffness",
+                "must be > 0 N·m/rad".into(),
+                self.mount_stiffness,
+            )
+        })
+    }
+
+    /// The hole rings: how many, and each ring's count and radius.
+    fn validate_holes(&self) -> Result<(), Invalid> {
         ensure(self.holes.len() <= MAX_HOLE_RINGS, || {
             invalid(
                 "pad.holes",
@@ -203,7 +228,7 @@ impl PadGeometry {
                 bad(
                     &format!("pad.holes[{i}].count"),
                     format!("must be in 1..={MAX_HOLES_PER_RING}"),
-                    &h.count,
+                    h.count,
                 )
             })?;
             ensure(
@@ -212,28 +237,12 @@ impl PadGeometry {
                     bad(
                         &format!("pad.holes[{i}].radius"),
                         format!("must be in [0, radius = {}) m", self.radius),
-                        &h.radius,
+                        h.radius,
                     )
                 },
             )?;
         }
-        ensure(
-            self.mount_limit_deg > 0.0 && self.mount_limit_deg < 90.0,
-            || {
-                bad(
-                    "pad.mount_limit_deg",
-                    "must be in (0, 90)".into(),
-                    &self.mount_limit_deg,
-                )
-            },
-        )?;
-        ensure(pos(self.mount_stiffness), || {
-            bad(
-                "pad.mount_stiffness",
-                "must be > 0 N·m/rad".into(),
-                &self.mount_stiffness,
-            )
-        })
+        Ok(())
     }
 }
 
