@@ -28,6 +28,47 @@ pub fn line_col(text: &str, offset: usize) -> (usize, usize) {
     (line, col)
 }
 
+/// [`line_col`] for offsets visited in increasing order: each call scans
+/// only the text since the previous one (every element's position is taken,
+/// so recomputing from the start was quadratic in the file's size).
+#[derive(Default)]
+struct Lines {
+    /// Byte offset (a char boundary), its 1-based line, the byte offset
+    /// where that line starts and the chars between the two.
+    off: usize,
+    line: usize,
+    line_start: usize,
+    col_chars: usize,
+}
+
+impl Lines {
+    fn line_col(&mut self, text: &str, offset: usize) -> (usize, usize) {
+        let mut off = offset.min(text.len());
+        while !text.is_char_boundary(off) {
+            off -= 1;
+        }
+        if self.line == 0 || off < self.off {
+            *self = Lines {
+                off: 0,
+                line: 1,
+                line_start: 0,
+                col_chars: 0,
+            };
+        }
+        let gap = &text[self.off..off];
+        match gap.rfind('\n') {
+            Some(last) => {
+                self.line += gap.bytes().filter(|&b| b == b'\n').count();
+                self.line_start = self.off + last + 1;
+                self.col_chars = text[self.line_start..off].chars().count();
+            }
+            None => self.col_chars += gap.chars().count(),
+        }
+        self.off = off;
+        (self.line, self.col_chars + 1)
+    }
+}
+
 /// The checks; the error starts with `line L, column C:`.
 pub fn check(text: &str) -> Result<(), String> {
     if text.len() > MAX_BYTES {
@@ -39,6 +80,7 @@ pub fn check(text: &str) -> Result<(), String> {
     let mut reader = quick_xml::Reader::from_str(text);
     let mut scan = Scan {
         text,
+        lines: Lines::default(),
         stack: Vec::new(),
         owner: None,
         elements: 0,
@@ -73,6 +115,9 @@ pub fn check(text: &str) -> Result<(), String> {
 /// The state of [`check`]'s pass over the elements.
 struct Scan<'a> {
     text: &'a str,
+    /// Where the last position was, so that positions further on are found
+    /// by scanning only the text in between.
+    lines: Lines,
     /// Names of the open elements, outermost first.
     stack: Vec<String>,
     /// The joint or link being read, its `(parent, child)` presence, and
@@ -84,8 +129,8 @@ struct Scan<'a> {
 
 impl Scan<'_> {
     /// `line L, column C` of a byte offset.
-    fn at(&self, off: usize) -> String {
-        let (l, c) = line_col(self.text, off);
+    fn at(&mut self, off: usize) -> String {
+        let (l, c) = self.lines.line_col(self.text, off);
         format!("line {l}, column {c}")
     }
 
@@ -144,13 +189,13 @@ impl Scan<'_> {
     }
 
     /// The end of the text: every element closed.
-    fn eof(&self) -> Result<(), String> {
+    fn eof(&mut self) -> Result<(), String> {
         if self.stack.is_empty() {
             Ok(())
         } else {
+            let place = self.at(self.text.len());
             Err(format!(
-                "{}: unexpected end of file ({} element(s) not closed)",
-                self.at(self.text.len()),
+                "{place}: unexpected end of file ({} element(s) not closed)",
                 self.stack.len()
             ))
         }
@@ -302,4 +347,26 @@ fn check_element(o: &mut Owner, path: &[&str], name: &str, e: &BytesStart) -> Re
 fn origin(e: &BytesStart) -> Result<(), String> {
     numeric(e, "xyz", 3, any, "finite")?;
     numeric(e, "rpy", 3, any, "finite")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn incremental_positions_equal_line_col() {
+        // Multi-byte chars, empty lines, CRLF, offsets inside a char, and
+        // offsets going back (a fresh scan).
+        let text = "<robot name=\"ä\">\n\n  <link name=\"µ→x\"/>\r\n<joint/> é\n";
+        let mut lines = Lines::default();
+        let mut offsets: Vec<usize> = (0..=text.len() + 2).collect();
+        offsets.extend([5, 3, 40, 0, 17]);
+        for off in offsets {
+            assert_eq!(
+                lines.line_col(text, off),
+                line_col(text, off),
+                "offset {off}"
+            );
+        }
+    }
 }
