@@ -219,40 +219,7 @@ pub fn requirement_warm(
     settings: &GraspSettings,
     warm: [Option<Twist>; 2],
 ) -> Result<GraspRequirement, Error> {
-    settings.validate()?;
-    non_negative("mass", input.mass)?;
-    super::in_range("mass", input.mass, (0.0, super::MAX_MASS_KG))?;
-    for (k, v) in ["com.x", "com.y", "com.z"].iter().zip(input.com.iter()) {
-        super::in_range(k, *v, (-super::MAX_COM_M, super::MAX_COM_M))?;
-    }
-    for (k, v) in ["gravity.x", "gravity.y", "gravity.z"]
-        .iter()
-        .zip(input.gravity.iter())
-    {
-        super::in_range(k, *v, (-super::MAX_GRAVITY, super::MAX_GRAVITY))?;
-    }
-    for (i, p) in input.pads.iter().enumerate() {
-        let t = p.pose.translation.vector;
-        let q = p.pose.rotation.coords;
-        if !(t.iter().all(|x| x.is_finite()) && q.iter().all(|x| x.is_finite())) {
-            return Err(Error::NotFinite {
-                field: format!("pads[{i}].pose"),
-                value: f64::NAN,
-            });
-        }
-        if !super::pressure::cop_ok(&p.cop, settings.radius) {
-            super::cop_inside(&format!("pads[{i}].cop"), &p.cop, settings.radius)?;
-        }
-    }
-    let n0 = input.pads[0].pose.rotation * Vector3::z();
-    let n1 = input.pads[1].pose.rotation * Vector3::z();
-    let misalignment_deg = (-n0.dot(&n1)).clamp(-1.0, 1.0).acos().to_degrees();
-    if misalignment_deg > settings.max_misalignment_deg {
-        return Err(Error::PadsNotOpposed {
-            angle_deg: misalignment_deg,
-            limit_deg: settings.max_misalignment_deg,
-        });
-    }
+    let misalignment_deg = check_input(input, settings)?;
 
     let k = settings.safety_factor;
     let mu = settings.mu * (1.0 - settings.mu_margin);
@@ -301,6 +268,47 @@ pub fn requirement_warm(
         pads: [pads[0], pads[1]],
         squeeze,
     })
+}
+
+/// The input's checks (mass, CoM, gravity, pad poses and CoPs), and the
+/// pads' misalignment (the angle between one normal and the other's
+/// opposite, deg), refused beyond `settings.max_misalignment_deg`.
+fn check_input(input: &GraspInput, settings: &GraspSettings) -> Result<f64, Error> {
+    settings.validate()?;
+    non_negative("mass", input.mass)?;
+    super::in_range("mass", input.mass, (0.0, super::MAX_MASS_KG))?;
+    for (k, v) in ["com.x", "com.y", "com.z"].iter().zip(input.com.iter()) {
+        super::in_range(k, *v, (-super::MAX_COM_M, super::MAX_COM_M))?;
+    }
+    for (k, v) in ["gravity.x", "gravity.y", "gravity.z"]
+        .iter()
+        .zip(input.gravity.iter())
+    {
+        super::in_range(k, *v, (-super::MAX_GRAVITY, super::MAX_GRAVITY))?;
+    }
+    for (i, p) in input.pads.iter().enumerate() {
+        let t = p.pose.translation.vector;
+        let q = p.pose.rotation.coords;
+        if !(t.iter().all(|x| x.is_finite()) && q.iter().all(|x| x.is_finite())) {
+            return Err(Error::NotFinite {
+                field: format!("pads[{i}].pose"),
+                value: f64::NAN,
+            });
+        }
+        if !super::pressure::cop_ok(&p.cop, settings.radius) {
+            super::cop_inside(&format!("pads[{i}].cop"), &p.cop, settings.radius)?;
+        }
+    }
+    let n0 = input.pads[0].pose.rotation * Vector3::z();
+    let n1 = input.pads[1].pose.rotation * Vector3::z();
+    let misalignment_deg = (-n0.dot(&n1)).clamp(-1.0, 1.0).acos().to_degrees();
+    if misalignment_deg > settings.max_misalignment_deg {
+        return Err(Error::PadsNotOpposed {
+            angle_deg: misalignment_deg,
+            limit_deg: settings.max_misalignment_deg,
+        });
+    }
+    Ok(misalignment_deg)
 }
 
 fn rename_cop(e: Error, i: usize) -> Error {

@@ -12,7 +12,7 @@ use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
 use super::pressure::PressureField;
-use super::wrench::{QuadSettings, evaluate};
+use super::wrench::{PowerEval, QuadSettings, evaluate};
 use super::{Error, Twist, Wrench, positive};
 
 /// Settings of the exact minimum.
@@ -101,19 +101,67 @@ pub fn min_normal_force_with(
             converged: true,
         });
     }
-    let u = wz / wn;
-    // Orthonormal basis of the plane's directions.
-    let e = if u.x.abs() < 0.6 {
-        Vector3::x()
+    let plane = Plane::new(wz / wn, r);
+    let zeta = start(&plane, wz, wn, warm, r);
+    let d = descend(field, &plane, zeta, settings);
+    // A degenerate field (e.g. a single point force) can have h → 0 on the
+    // plane: no normal force transmits w. h ≥ c |ζ| with c of order 1 for
+    // any field with area, so 1e-9 is far below every physical case.
+    let f_n = if d.ev.h > 1e-9 * d.zeta.norm() {
+        1.0 / (mu * d.ev.h)
     } else {
-        Vector3::y()
+        f64::INFINITY
     };
-    let b1 = (e - u * u.dot(&e)).normalize();
-    let b2 = u.cross(&b1);
-    let s = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, 1.0 / r));
-    let to_xi = |z: &Vector3<f64>| s * z;
+    let zs = -d.zeta / d.zeta.norm();
+    let twist = Twist::new(zs.x, zs.y, zs.z / r);
+    Ok(MinForce {
+        f_n,
+        twist,
+        cor: twist.cor().map(|c| [c.x, c.y]),
+        evaluations: d.evaluations,
+        converged: d.converged,
+    })
+}
 
-    let mut zeta = u / wn;
+/// The plane w·ζ = 1 of scaled twists ζ = (v_x, v_y, R ω) the minimum is
+/// searched on: its unit normal `u`, an orthonormal pair (b1, b2) in it,
+/// and the scaling `s` from ζ to the twist ξ = (v_x, v_y, ω).
+struct Plane {
+    u: Vector3<f64>,
+    b1: Vector3<f64>,
+    b2: Vector3<f64>,
+    s: Matrix3<f64>,
+}
+
+impl Plane {
+    fn new(u: Vector3<f64>, r: f64) -> Self {
+        let e = if u.x.abs() < 0.6 {
+            Vector3::x()
+        } else {
+            Vector3::y()
+        };
+        let b1 = (e - u * u.dot(&e)).normalize();
+        let b2 = u.cross(&b1);
+        let s = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, 1.0 / r));
+        Self { u, b1, b2, s }
+    }
+
+    #[inline]
+    fn to_xi(&self, z: &Vector3<f64>) -> Vector3<f64> {
+        self.s * z
+    }
+
+    /// The point ζ + b1 dz.x + b2 dz.y, `alpha` along the step.
+    #[inline]
+    fn along(&self, zeta: &Vector3<f64>, dz: &Vector2<f64>, alpha: f64) -> Vector3<f64> {
+        zeta + (self.b1 * dz.x + self.b2 * dz.y) * alpha
+    }
+}
+
+/// The start on the plane: the point nearest the origin, or the warm
+/// start's slip twist scaled onto the plane when it lies on w's side.
+fn start(plane: &Plane, wz: Vector3<f64>, wn: f64, warm: Option<Twist>, r: f64) -> Vector3<f64> {
+    let mut zeta = plane.u / wn;
     if let Some(t) = warm {
         // η = −slip twist, in scaled coordinates.
         let z = -Vector3::new(t.vx, t.vy, t.omega * r);
@@ -122,29 +170,50 @@ pub fn min_normal_force_with(
             zeta = z / d;
         }
     }
-    let quad = &settings.quad;
-    let mut ev = evaluate(field, &to_xi(&zeta), quad);
-    let mut evaluations = 1;
+    zeta
+}
+
+/// Where [`descend`] stopped.
+struct Descent {
+    zeta: Vector3<f64>,
+    ev: PowerEval,
+    evaluations: usize,
+    converged: bool,
+}
+
+/// h on the plane, counting its evaluations.
+struct Objective<'a> {
+    field: &'a PressureField,
+    quad: &'a QuadSettings,
+    evaluations: usize,
+}
+
+impl Objective<'_> {
+    #[inline]
+    fn at(&mut self, plane: &Plane, zeta: &Vector3<f64>) -> PowerEval {
+        self.evaluations += 1;
+        evaluate(self.field, &plane.to_xi(zeta), self.quad)
+    }
+}
+
+/// Damped Newton on the plane: h(ζ) (the sliding power) is minimised over
+/// the plane's two coordinates, with an Armijo backtracking line search.
+fn descend(
+    field: &PressureField,
+    plane: &Plane,
+    mut zeta: Vector3<f64>,
+    settings: &MinSettings,
+) -> Descent {
+    let mut h = Objective {
+        field,
+        quad: &settings.quad,
+        evaluations: 0,
+    };
+    let mut ev = h.at(plane, &zeta);
     let mut converged = false;
     for _ in 0..settings.max_iterations {
-        let gz = s * ev.grad;
-        let hz = s * ev.hess * s;
-        let g2 = Vector2::new(b1.dot(&gz), b2.dot(&gz));
-        let hb1 = hz * b1;
-        let hb2 = hz * b2;
-        let h2 = Matrix2::new(b1.dot(&hb1), b1.dot(&hb2), b2.dot(&hb1), b2.dot(&hb2));
         let zn = zeta.norm();
-        let det = h2.determinant();
-        let mut dz = if det > 0.0 && h2[(0, 0)] > 0.0 {
-            -(h2.try_inverse().unwrap_or_else(Matrix2::identity) * g2)
-        } else {
-            -g2 * (zn * zn / ev.h.max(1e-300))
-        };
-        // Keep steps within a few |ζ| (the plane's scale).
-        let dn = dz.norm();
-        if dn > 4.0 * zn {
-            dz *= 4.0 * zn / dn;
-        }
+        let (dz, g2) = newton_step(plane, &ev, zn);
         if dz.norm() <= settings.step_tolerance * zn {
             converged = true;
             break;
@@ -153,53 +222,77 @@ pub fn min_normal_force_with(
         if slope.abs() <= 1e-13 * ev.h {
             // Predicted decrease below the rounding of h: a line search can
             // no longer judge the step; take the Newton step and stop.
-            zeta += b1 * dz.x + b2 * dz.y;
-            ev = evaluate(field, &to_xi(&zeta), quad);
-            evaluations += 1;
+            zeta += plane.b1 * dz.x + plane.b2 * dz.y;
+            ev = h.at(plane, &zeta);
             converged = true;
             break;
         }
-        let mut alpha = 1.0;
-        let mut accepted = false;
-        for _ in 0..40 {
-            let cand = zeta + (b1 * dz.x + b2 * dz.y) * alpha;
-            let ec = evaluate(field, &to_xi(&cand), quad);
-            evaluations += 1;
-            if ec.h <= ev.h + 1e-4 * alpha * slope.min(0.0) {
-                zeta = cand;
-                ev = ec;
-                accepted = true;
-                break;
-            }
-            alpha *= 0.5;
-        }
-        if !accepted {
+        let Some((alpha, cand, ec)) = line_search(&mut h, plane, &zeta, ev.h, &dz, slope) else {
             // No decrease possible at machine precision: at the minimum.
             converged = true;
             break;
-        }
+        };
+        zeta = cand;
+        ev = ec;
         if (alpha * dz.norm()) <= settings.step_tolerance * zn {
             converged = true;
             break;
         }
     }
-    // A degenerate field (e.g. a single point force) can have h → 0 on the
-    // plane: no normal force transmits w. h ≥ c |ζ| with c of order 1 for
-    // any field with area, so 1e-9 is far below every physical case.
-    let f_n = if ev.h > 1e-9 * zeta.norm() {
-        1.0 / (mu * ev.h)
-    } else {
-        f64::INFINITY
-    };
-    let zs = -zeta / zeta.norm();
-    let twist = Twist::new(zs.x, zs.y, zs.z / r);
-    Ok(MinForce {
-        f_n,
-        twist,
-        cor: twist.cor().map(|c| [c.x, c.y]),
-        evaluations,
+    Descent {
+        zeta,
+        ev,
+        evaluations: h.evaluations,
         converged,
-    })
+    }
+}
+
+/// Armijo backtracking from ζ along dz (halving, at most 40 tries): the
+/// accepted step fraction, point and evaluation, or `None`.
+fn line_search(
+    h: &mut Objective<'_>,
+    plane: &Plane,
+    zeta: &Vector3<f64>,
+    h0: f64,
+    dz: &Vector2<f64>,
+    slope: f64,
+) -> Option<(f64, Vector3<f64>, PowerEval)> {
+    let mut alpha = 1.0;
+    for _ in 0..40 {
+        let cand = plane.along(zeta, dz, alpha);
+        let ec = h.at(plane, &cand);
+        if ec.h <= h0 + 1e-4 * alpha * slope.min(0.0) {
+            return Some((alpha, cand, ec));
+        }
+        alpha *= 0.5;
+    }
+    None
+}
+
+/// The Newton step on the plane's coordinates (a scaled gradient step when
+/// the projected Hessian is not positive definite), kept within 4 |ζ|; and
+/// the projected gradient.
+#[inline]
+fn newton_step(plane: &Plane, ev: &PowerEval, zn: f64) -> (Vector2<f64>, Vector2<f64>) {
+    let (s, b1, b2) = (&plane.s, &plane.b1, &plane.b2);
+    let gz = s * ev.grad;
+    let hz = s * ev.hess * s;
+    let g2 = Vector2::new(b1.dot(&gz), b2.dot(&gz));
+    let hb1 = hz * b1;
+    let hb2 = hz * b2;
+    let h2 = Matrix2::new(b1.dot(&hb1), b1.dot(&hb2), b2.dot(&hb1), b2.dot(&hb2));
+    let det = h2.determinant();
+    let mut dz = if det > 0.0 && h2[(0, 0)] > 0.0 {
+        -(h2.try_inverse().unwrap_or_else(Matrix2::identity) * g2)
+    } else {
+        -g2 * (zn * zn / ev.h.max(1e-300))
+    };
+    // Keep steps within a few |ζ| (the plane's scale).
+    let dn = dz.norm();
+    if dn > 4.0 * zn {
+        dz *= 4.0 * zn / dn;
+    }
+    (dz, g2)
 }
 
 /// Brute-force lower bound on f_n*: the maximum of `(w·η)/(μ h(η))` over
