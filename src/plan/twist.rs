@@ -30,31 +30,32 @@ pub fn relative(first: &Node, node: &Node) -> (f64, f64) {
     swing_twist_z(&dq)
 }
 
-/// The largest |twist| over the plan: (node index, 0-based, and twist, rad).
-pub fn worst(nodes: &[Node]) -> (usize, f64) {
-    let mut worst = (0, 0.0f64);
-    for (k, n) in nodes.iter().enumerate() {
-        let (twist, _) = relative(&nodes[0], n);
-        if twist.abs() > worst.1.abs() {
-            worst = (k, twist);
-        }
-    }
-    worst
+/// |twist| at every node, deg (see [`relative`]).
+pub fn twist_deg(nodes: &[Node]) -> Vec<f64> {
+    nodes
+        .iter()
+        .map(|n| relative(&nodes[0], n).0.abs().to_degrees())
+        .collect()
+}
+
+/// The largest of `twist_deg`: (node index, 0-based, and the angle); the
+/// first node on a tie.
+fn largest(twist_deg: &[f64]) -> (usize, f64) {
+    twist_deg
+        .iter()
+        .enumerate()
+        .fold((0, 0.0), |m, (k, &d)| if d > m.1 { (k, d) } else { m })
 }
 
 /// Fill each segment's `pad_twist_deg` (the larger |twist| of its two
 /// nodes, deg) and refuse the plan when the largest exceeds `limit_deg`.
 /// The error names the node (1-based) and the angle.
 pub fn apply(nodes: &[Node], segments: &mut [Segment], limit_deg: f64) -> Result<(), String> {
-    let twist_deg: Vec<f64> = nodes
-        .iter()
-        .map(|n| relative(&nodes[0], n).0.abs().to_degrees())
-        .collect();
+    let twist_deg = twist_deg(nodes);
     for s in segments.iter_mut() {
         s.pad_twist_deg = Some(twist_deg[s.from].max(twist_deg[s.to]));
     }
-    let (k, twist) = worst(nodes);
-    let deg = twist.abs().to_degrees();
+    let (k, deg) = largest(&twist_deg);
     if deg > limit_deg {
         return Err(format!(
             "constraints.max_pad_twist_deg: the plan turns the right pad by {deg:.1}° about its \
@@ -72,11 +73,7 @@ pub fn apply(nodes: &[Node], segments: &mut [Segment], limit_deg: f64) -> Result
 /// beyond [`FOLLOWABLE_DEG`] (measured from the node poses, so plans written
 /// before `pad_twist_deg` was reported are covered too); `None` otherwise.
 pub fn preflight_note(nodes: &[Node]) -> Option<String> {
-    if nodes.is_empty() {
-        return None;
-    }
-    let (k, twist) = worst(nodes);
-    let deg = twist.abs().to_degrees();
+    let (k, deg) = largest(&twist_deg(nodes));
     (deg > FOLLOWABLE_DEG).then(|| {
         format!(
             "note: this plan turns the right pad by {deg:.1}° about its normal relative to the \
