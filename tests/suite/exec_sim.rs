@@ -379,21 +379,7 @@ fn a_plan_outside_the_joint_limits_is_refused() {
 
 #[test]
 fn the_run_log_is_written_and_closed() {
-    let dir = crate::support::tempdir().unwrap();
-    let log = dir.path().join("run.mcap");
-    let out = padgrip()
-        .current_dir(root())
-        .args([
-            "execute",
-            "-q",
-            "plans/exp3_lift_vertical.plan.json",
-            "--log",
-        ])
-        .arg(&log)
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(0));
-    let bytes = std::fs::read(&log).unwrap();
+    let bytes = crate::support::cli::run_log("exp3_lift_vertical.plan.json");
     let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
     let topics: Vec<String> = summary.channels.values().map(|c| c.topic.clone()).collect();
     for t in [
@@ -407,9 +393,8 @@ fn the_run_log_is_written_and_closed() {
     }
     let n = mcap::MessageStream::new(&bytes).unwrap().count();
     assert!(n > 500, "{n} messages");
-    // No partial file left behind.
-    let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
-    assert_eq!(left.len(), 1);
+    // No partial file left behind: `run_log` asserts the log is the only
+    // file in its directory.
 }
 
 /// Bad options are refused before anything runs (exit 2, the cause named).

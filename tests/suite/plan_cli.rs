@@ -96,6 +96,15 @@ fn fails(text: &str, code: i32, needles: &[&str]) -> Run {
     r
 }
 
+/// The number printed between `before` and `after` in `text`.
+fn number_between(text: &str, before: &str, after: &str) -> f64 {
+    text.split(before)
+        .nth(1)
+        .and_then(|s| s.split(after).next())
+        .and_then(|s| s.trim().parse().ok())
+        .unwrap_or_else(|| panic!("no number between `{before}` and `{after}` in: {text}"))
+}
+
 fn read_plan(path: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
@@ -295,13 +304,7 @@ fn exact_mode_on_exp1_reports_the_miss() {
             "misses by",
         ],
     );
-    let miss: f64 = r
-        .stderr
-        .split("misses by ")
-        .nth(1)
-        .and_then(|s| s.split(" mm").next())
-        .and_then(|s| s.trim().parse().ok())
-        .unwrap_or_else(|| panic!("no miss in: {}", r.stderr));
+    let miss = number_between(&r.stderr, "misses by ", " mm");
     assert!((miss - 40.0).abs() < 1.0, "miss {miss} mm");
 }
 
@@ -332,13 +335,7 @@ fn normal_mode_twist_beyond_the_limit_is_refused_with_node_and_angle() {
             "mode `rigid`",
         ],
     );
-    let deg: f64 = r
-        .stderr
-        .split("right pad by ")
-        .nth(1)
-        .and_then(|s| s.split('°').next())
-        .and_then(|s| s.parse().ok())
-        .unwrap_or_else(|| panic!("no angle in: {}", r.stderr));
+    let deg = number_between(&r.stderr, "right pad by ", "°");
     assert!((deg - 19.1).abs() < 0.5, "twist {deg}°");
 }
 

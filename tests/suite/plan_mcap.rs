@@ -582,21 +582,7 @@ fn all_conform(bytes: &[u8], msgs: &[Msg]) {
 
 #[test]
 fn the_run_log_plays_back_in_3d() {
-    let dir = crate::support::tempdir().unwrap();
-    let log = dir.path().join("run.mcap");
-    let out = padgrip()
-        .current_dir(root())
-        .args([
-            "execute",
-            "-q",
-            "plans/exp3_lift_vertical.plan.json",
-            "--log",
-        ])
-        .arg(&log)
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(0), "{out:?}");
-    let bytes = std::fs::read(&log).unwrap();
+    let bytes = crate::support::cli::run_log("exp3_lift_vertical.plan.json");
     let msgs = read_messages(&bytes);
     all_conform(&bytes, &msgs);
     let by_topic = |t: &str| msgs.iter().filter(|m| m.topic == t).collect::<Vec<_>>();

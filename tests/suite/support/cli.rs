@@ -153,3 +153,24 @@ impl Assert {
         &self.output
     }
 }
+
+/// Execute the bundled plan `plans/NAME` on the simulator with `--log` into
+/// a temp dir; the run must exit 0 and leave the log as the only file there
+/// (no partial file behind). Returns the MCAP log's bytes.
+pub fn run_log(name: &str) -> Vec<u8> {
+    let dir = super::tempdir().unwrap();
+    let log = dir.path().join("run.mcap");
+    let out = padgrip()
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .arg("execute")
+        .arg("-q")
+        .arg(Path::new("plans").join(name))
+        .arg("--log")
+        .arg(&log)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0), "{out:?}");
+    let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+    assert_eq!(left.len(), 1, "{left:?}");
+    std::fs::read(&log).unwrap()
+}
