@@ -18,10 +18,16 @@
 //! Hard, met exactly (to `tolerance`) whenever they are reachable:
 //! per pad, the squeeze `n*·(p − p*) = 0` and the normal direction
 //! `x*·n(q̃) = y*·n(q̃) = 0` (2 equations: n(q̃) = n*). That is 6 equations.
-//! Soft (weighted least squares): per pad the lateral translation
-//! `x*·(p − p*)`, `y*·(p − p*)` (weight `weight_lateral`, 1/m²) and the
-//! spin about the normal, the z* component of the rotation vector of
-//! `R(q̃) R*ᵀ` (weight `weight_spin`, 1/rad²), plus the paper's cost
+//! Soft (weighted least squares): the pads' lateral translations
+//! `x*·(p − p*)`, `y*·(p − p*)` and their spins about the normals (`s_i`,
+//! the z* component of the rotation vector of `R_i(q̃) R*_iᵀ`), taken as the
+//! two pads' **relative** modes — the in-plane translation of one pad
+//! relative to the other (weight `weight_sliding`, 1/m²) and the relative
+//! twist `s_L + s_R` (the normals are opposed; weight `weight_twist`,
+//! 1/rad²), which slide or turn the box on a pad face — and their
+//! **common** modes — the mean translation (`weight_lateral`) and the
+//! common spin `(s_L − s_R)/2` (`weight_spin`), which move the box with both
+//! pads; plus the paper's cost
 //! `weight_joint ‖q̃ − q[k]‖²`.
 //!
 //! # Solver
@@ -47,15 +53,39 @@ use crate::robot::{Robot, Side, Workspace};
 /// Number of hard rows (3 per pad) and soft rows (3 per pad).
 const HARD: usize = 6;
 const SOFT: usize = 6;
+// The soft rows as the solver holds them (`linearise`): each pad's lateral
+// errors and spin (`e_x`, `e_y` in the left target's face axes, `s` about
+// its own normal) are computed per pad, then replaced by the two pads'
+// relative modes, which move the box on a pad face, and their common modes,
+// which move the box with both pads:
+//   0, 1  relative lateral x, y: e_R − e_L          weight_sliding
+//   2     relative twist: s_L + s_R (normals opposed) weight_twist
+//   3, 4  common lateral x, y: (e_L + e_R)/2        weight_lateral
+//   5     common spin: (s_L − s_R)/2                weight_spin
 
 /// Tracking-QP settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Settings {
-    /// Weight of the lateral pad translation error, 1/m² (default 1e6:
-    /// 1 mm costs as much as 1 rad of joint motion).
+    /// Weight of the pads' common lateral error, the mean of the two pads'
+    /// in-plane translation errors (the box moves with both pads), 1/m²
+    /// (default 2e6: 1 mm costs as much as 2 rad² of joint motion).
     pub weight_lateral: f64,
-    /// Weight of the spin error about the pad normal, 1/rad² (default 1e3).
+    /// Weight of the pads' common spin error about the grip axis,
+    /// `(s_L − s_R)/2`, 1/rad² (default 2e3).
     pub weight_spin: f64,
+    /// Weight of the pads' relative in-plane translation error, which slides
+    /// the box on a pad face, 1/m² (default 1e7: 1 mm costs 10, as much as
+    /// 0.18° of relative twist; 3e8, which would price 2 mm like 2°, makes
+    /// the Gauss–Newton iteration too stiff to converge in `max_iterations`
+    /// on a 3° tilt of both pads).
+    pub weight_sliding: f64,
+    /// Weight of the pads' relative twist error about their normals,
+    /// `s_L + s_R`, which turns the box on a pad face, 1/rad² (default 1e6).
+    /// With these weights a command the arms cannot meet exactly (12 pose
+    /// equations on 10 joints) gives up the pads' common position and spin,
+    /// which move the box with both pads, before their relative pose
+    /// (docs/control.md).
+    pub weight_twist: f64,
     /// Weight of `‖q̃ − q[k]‖²`, 1/rad² (default 1).
     pub weight_joint: f64,
     /// Weight of the hard rows when they must be relaxed, relative units
@@ -74,8 +104,10 @@ pub struct Settings {
 impl Default for Settings {
     fn default() -> Self {
         Self {
-            weight_lateral: 1e6,
-            weight_spin: 1e3,
+            weight_lateral: 2e6,
+            weight_spin: 2e3,
+            weight_sliding: 1e7,
+            weight_twist: 1e6,
             weight_joint: 1.0,
             weight_hard: 1e9,
             max_iterations: 8,
@@ -91,6 +123,8 @@ impl Settings {
     pub fn validate(&self) -> Result<(), Error> {
         non_negative("tracking.weight_lateral", self.weight_lateral)?;
         non_negative("tracking.weight_spin", self.weight_spin)?;
+        non_negative("tracking.weight_sliding", self.weight_sliding)?;
+        non_negative("tracking.weight_twist", self.weight_twist)?;
         positive("tracking.weight_joint", self.weight_joint)?;
         positive("tracking.weight_hard", self.weight_hard)?;
         positive("tracking.tolerance", self.tolerance)?;
@@ -146,8 +180,10 @@ pub struct Solution {
     pub hard_residual: f64,
     /// Largest lateral translation error at q̃, m.
     pub lateral_error: f64,
-    /// Largest spin error at q̃, rad.
+    /// Largest spin error of a pad about its normal at q̃, rad.
     pub spin_error: f64,
+    /// The pads' relative twist error `|s_L + s_R|` at q̃, rad.
+    pub twist_error: f64,
     /// Whether a joint limit was active (Clarabel path used).
     pub limits_active: bool,
 }
@@ -179,10 +215,11 @@ impl Tracker {
     pub fn new(robot: &Robot, settings: Settings) -> Result<Self, Error> {
         settings.validate()?;
         let n = robot.dof();
+        // In the order of the soft rows (see the comment at `SOFT`).
         let w = [
-            settings.weight_lateral,
-            settings.weight_lateral,
-            settings.weight_spin,
+            settings.weight_sliding,
+            settings.weight_sliding,
+            settings.weight_twist,
             settings.weight_lateral,
             settings.weight_lateral,
             settings.weight_spin,
@@ -257,10 +294,14 @@ impl Tracker {
             }
         }
         let hard_residual = self.c_val.amax();
-        let lateral_error = [0, 1, 3, 4]
-            .iter()
-            .fold(0.0f64, |a, &i| a.max(self.s_val[i].abs()));
-        let spin_error = self.s_val[2].abs().max(self.s_val[5].abs());
+        // Each pad's own errors back from the modes: l = c ∓ rel/2, r = c ± rel/2.
+        let v = &self.s_val;
+        let lateral_error = [0, 1].iter().fold(0.0f64, |a, &k| {
+            a.max((v[k + 3] - 0.5 * v[k]).abs())
+                .max((v[k + 3] + 0.5 * v[k]).abs())
+        });
+        let spin_error = (v[5] + 0.5 * v[2]).abs().max((0.5 * v[2] - v[5]).abs());
+        let twist = v[2];
         let status = if !relaxed && hard_residual <= 1e3 * self.settings.tolerance {
             Status::Met
         } else {
@@ -274,6 +315,7 @@ impl Tracker {
             hard_residual,
             lateral_error,
             spin_error,
+            twist_error: twist.abs(),
             limits_active,
         })
     }
@@ -376,6 +418,11 @@ impl Tracker {
             let xs = t.r.column(0).into_owned();
             let ys = t.r.column(1).into_owned();
             let zs = t.r.column(2).into_owned();
+            // Lateral rows of both pads in the left target's face axes (the
+            // two faces are parallel up to the alignment tilts), so that
+            // their difference is the pads' relative in-plane translation.
+            let xl = targets[0].r.column(0).into_owned();
+            let yl = targets[0].r.column(1).into_owned();
             let dp = pose.translation.vector - t.p;
             let spin_vec = Rotation3::from_matrix_unchecked(r * t.r.transpose()).scaled_axis();
             let j = &self.jac[i];
@@ -385,8 +432,8 @@ impl Tracker {
             self.c_val[3 * i] = zs.dot(&dp);
             self.c_val[3 * i + 1] = xs.dot(&nrm);
             self.c_val[3 * i + 2] = ys.dot(&nrm);
-            self.s_val[3 * i] = xs.dot(&dp);
-            self.s_val[3 * i + 1] = ys.dot(&dp);
+            self.s_val[3 * i] = xl.dot(&dp);
+            self.s_val[3 * i + 1] = yl.dot(&dp);
             self.s_val[3 * i + 2] = zs.dot(&spin_vec);
             for col in 0..jv.ncols() {
                 let v = jv.column(col);
@@ -394,9 +441,25 @@ impl Tracker {
                 self.c_mat[(3 * i, col)] = rows_h[0].dot(&v);
                 self.c_mat[(3 * i + 1, col)] = rows_h[1].dot(&w);
                 self.c_mat[(3 * i + 2, col)] = rows_h[2].dot(&w);
-                self.s_mat[(3 * i, col)] = xs.dot(&v);
-                self.s_mat[(3 * i + 1, col)] = ys.dot(&v);
+                self.s_mat[(3 * i, col)] = xl.dot(&v);
+                self.s_mat[(3 * i + 1, col)] = yl.dot(&v);
                 self.s_mat[(3 * i + 2, col)] = zs.dot(&w);
+            }
+        }
+        // Per-pad rows (left 0..3, right 3..6) into the pads' relative and
+        // common modes (rows 0..3 and 3..6, see the comment at `SOFT`).
+        let modes = |k: usize, l: f64, r: f64| {
+            if k < 2 {
+                (r - l, 0.5 * (l + r)) // lateral: relative translation, mean
+            } else {
+                (l + r, 0.5 * (l - r)) // spin: relative twist, common spin
+            }
+        };
+        for k in 0..3 {
+            (self.s_val[k], self.s_val[k + 3]) = modes(k, self.s_val[k], self.s_val[k + 3]);
+            for col in 0..self.s_mat.ncols() {
+                (self.s_mat[(k, col)], self.s_mat[(k + 3, col)]) =
+                    modes(k, self.s_mat[(k, col)], self.s_mat[(k + 3, col)]);
             }
         }
         Ok(())

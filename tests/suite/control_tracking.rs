@@ -111,20 +111,23 @@ fn zero_command_returns_the_node() {
 
 #[test]
 fn unreachable_full_pose_degrades_to_least_squares_on_the_soft_rows() {
-    // Tilt 3° and spin 20° about the normal on both pads: with 10 joints the
-    // 12 pose equations cannot all hold. The hard rows (squeeze, normals) are
-    // still met; the spin is met only in least squares.
+    // Tilt 3° on both pads and turn both by 20° about the grip axis (+20°
+    // about the left normal, −20° about the opposed right one: a rigid turn
+    // of the box, the pads' common spin): with 10 joints the 12 pose
+    // equations cannot all hold. The hard rows (squeeze, normals) are still
+    // met; the common spin is met only in least squares.
     let robot = nao();
     let mut tr = Tracker::new(&robot, Settings::default()).unwrap();
-    let spin = *Rotation3::from_axis_angle(&Vector3::z_axis(), 20f64.to_radians()).matrix();
+    let spin =
+        |deg: f64| *Rotation3::from_axis_angle(&Vector3::z_axis(), deg.to_radians()).matrix();
     let cmd = [
         PadCommand {
             ds: -0.002,
-            rotation: tilt(Vector2::new(1.0, 0.0), 3.0) * spin,
+            rotation: tilt(Vector2::new(1.0, 0.0), 3.0) * spin(20.0),
         },
         PadCommand {
             ds: -0.002,
-            rotation: tilt(Vector2::new(0.0, 1.0), 3.0) * spin,
+            rotation: tilt(Vector2::new(0.0, 1.0), 3.0) * spin(-20.0),
         },
     ];
     let mut q = Vec::new();
@@ -217,4 +220,69 @@ fn joint_limit_is_kept_by_the_inequality_path() {
         "{sol:?}"
     );
     eprintln!("joint {j} at its bound: {sol:?}");
+}
+
+/// The right pad's rotation in the left pad's frame, split by swing–twist
+/// about the pad normal: the relative twist (rad) between `q0` and `q`,
+/// from forward kinematics alone.
+fn relative_twist(robot: &Robot, q0: &[f64], q: &[f64]) -> f64 {
+    let rel = |q: &[f64]| {
+        let [l, r] = poses(robot, q);
+        l.rotation.inverse() * r.rotation
+    };
+    padgrip::math::swing_twist_z(&(rel(q0).inverse() * rel(q))).0
+}
+
+#[test]
+fn a_tilt_the_arm_cannot_meet_turns_both_pads_not_the_box() {
+    // One pad tilted 3° (the alignment loop's command), the other held, with
+    // the 2 mm squeeze: 12 pose equations on 10 joints, so the spins about
+    // the normals are met only in least squares. Weighted on the pads'
+    // relative twist (the default), the error goes into the pads' common
+    // spin, which turns the box with both pads; weighted per pad as before
+    // (relative twist 500/rad², common 2000/rad²), the box turns on a pad
+    // face. Measured independently of the tracker's rows: the twist of the
+    // right pad's rotation in the left pad's frame, by forward kinematics.
+    let robot = nao();
+    let cmd = [
+        PadCommand {
+            ds: -0.002,
+            rotation: tilt(Vector2::new(0.6, -0.8), 3.0),
+        },
+        PadCommand {
+            ds: -0.002,
+            rotation: Matrix3::identity(),
+        },
+    ];
+    let solve = |settings: Settings| {
+        let mut tr = Tracker::new(&robot, settings).unwrap();
+        let mut q = Vec::new();
+        let sol = tr.solve(&robot, &robot.home, &cmd, &mut q).unwrap();
+        assert_eq!(sol.status, Status::Met, "{sol:?}");
+        assert!(sol.hard_residual < 1e-9, "{sol:?}");
+        (sol, relative_twist(&robot, &robot.home, &q))
+    };
+    let (sol, twist) = solve(Settings::default());
+    let (old, old_twist) = solve(Settings {
+        weight_twist: 500.0,
+        ..Settings::default()
+    });
+    // The tracker's own twist row agrees with the forward-kinematics twist.
+    assert!(
+        (sol.twist_error - twist.abs()).abs() < 1e-4,
+        "{sol:?} {twist}"
+    );
+    assert!(
+        twist.abs().to_degrees() < 0.05,
+        "relative twist {}°",
+        twist.to_degrees()
+    );
+    assert!(
+        old_twist.abs() > 10.0 * twist.abs(),
+        "per-pad weights: {}°, relative: {}°",
+        old_twist.to_degrees(),
+        twist.to_degrees()
+    );
+    // The error went into the common spin and the lateral rows instead.
+    assert!(sol.spin_error > old.spin_error.min(1e-4) || sol.lateral_error > old.lateral_error);
 }
