@@ -286,3 +286,27 @@ fn a_tilt_the_arm_cannot_meet_turns_both_pads_not_the_box() {
     // The error went into the common spin and the lateral rows instead.
     assert!(sol.spin_error > old.spin_error.min(1e-4) || sol.lateral_error > old.lateral_error);
 }
+
+#[test]
+fn negative_relative_mode_weights_are_refused_naming_the_field() {
+    let robot = nao();
+    for (field, settings) in [
+        (
+            "tracking.weight_twist",
+            Settings {
+                weight_twist: -1.0,
+                ..Settings::default()
+            },
+        ),
+        (
+            "tracking.weight_sliding",
+            Settings {
+                weight_sliding: f64::NAN,
+                ..Settings::default()
+            },
+        ),
+    ] {
+        let err = Tracker::new(&robot, settings).unwrap_err().to_string();
+        assert!(err.contains(field), "{err}");
+    }
+}
