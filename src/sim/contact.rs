@@ -452,11 +452,10 @@ impl ContactModel {
         let r0 = origin - fo;
         let (fx0, fxx, fxy) = (r0.dot(&fx), ex.dot(&fx), ey.dot(&fx));
         let (fy0, fyx, fyy) = (r0.dot(&fy), ex.dot(&fy), ey.dot(&fy));
-        // Σ p dA, Σ p dA p (normal pressure forces and their first moments),
-        // Σ c vt, Σ c p_x vt, Σ c p_y vt (friction, c = μ p dA / max(|vt|,
-        // v_reg)), and the 2-D moments of k dA and of c.
-        let (mut sp, mut spx, mut spy) = (0.0, 0.0, 0.0);
-        let (mut sv, mut svx, mut svy) = (Vector3::zeros(), Vector3::zeros(), Vector3::zeros());
+        // The loop sums only the 2-D moments of the stiffness weight k dA
+        // and of friction's coefficient c = μ p dA / max(|vt|, v_reg); the
+        // force, moment, normal load and CoP sums follow from them (below),
+        // because the penetration, the slip and the load are affine in p.
         let mut st = Moments2::default();
         let mut sd = Moments2::default();
         let mut q = 0;
@@ -512,23 +511,29 @@ impl ContactModel {
                 // Force on the box at x: pushed in (−n), dragged along the
                 // pad's relative slip (minus `friction_on_pad`).
                 let c = mu * fnorm / speed.max(vreg);
-                sp += fnorm;
-                spx += fnorm * px;
-                spy += fnorm * py;
-                sv += vt * c;
-                svx += vt * (c * px);
-                svy += vt * (c * py);
                 st.add(k * w, px, py);
                 sd.add(c, px, py);
-                let load = -fnorm * nz + c * (vt0z + vtxz * px + vtyz * py);
                 out.pressures[q] = pressure;
-                out.loads[q] = load;
-                n_sum += load;
-                cop += Vector2::new(px, py) * load;
+                out.loads[q] = -fnorm * nz + c * (vt0z + vtxz * px + vtyz * py);
                 active += 1;
                 q += 1;
             }
         }
+        // Sums over the points from the two moments, exact in exact
+        // arithmetic: with δ(p) = d0 + g_x p_x + g_y p_y, the normal force
+        // Σ k dA δ (1, p_x, p_y); with vt(p) = vt0 + vtx p_x + vty p_y, the
+        // friction Σ c vt (1, p_x, p_y); the load is −n·e_z k dA δ + c vt·e_z.
+        let sp = d0 * st.m0 + gx * st.x + gy * st.y;
+        let spx = d0 * st.x + gx * st.xx + gy * st.xy;
+        let spy = d0 * st.y + gx * st.xy + gy * st.yy;
+        let sv = vt0 * sd.m0 + vtx * sd.x + vty * sd.y;
+        let svx = vt0 * sd.x + vtx * sd.xx + vty * sd.xy;
+        let svy = vt0 * sd.y + vtx * sd.xy + vty * sd.yy;
+        n_sum = -nz * sp + (vt0z * sd.m0 + vtxz * sd.x + vtyz * sd.y);
+        cop = Vector2::new(
+            -nz * spx + (vt0z * sd.x + vtxz * sd.xx + vtyz * sd.xy),
+            -nz * spy + (vt0z * sd.y + vtxz * sd.xy + vtyz * sd.yy),
+        );
         force = -n * sp + sv;
         moment = ex.cross(&(-n * spx + svx)) + ey.cross(&(-n * spy + svy));
         // Rigid-plate statics is linear in the load's position: the cells'
