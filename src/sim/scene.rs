@@ -978,6 +978,13 @@ pub const MAX_CONTACT_COLUMNS: usize = 16;
 /// `Σ w LᵀL = m0 ℓ₀ᵀℓ₀ + ℓ₀ᵀ(Gᵀm1)ᵀ + (Gᵀm1)ℓ₀ + Gᵀ m2 G` and
 /// `Σ c HᵀP_tH = m0 H₀ᵀP_tH₀ + H₀ᵀP_t[m1]×Y + (…)ᵀ + Yᵀ Q Y` with
 /// `Q = Σ c [a]×ᵀ P_t [a]× = tr(m2) I − m2 − [n]× m2 [n]×ᵀ`.
+///
+/// Both are formed on the contact's own coordinates directly, as `Tᵀ K₁₂ T =
+/// −Vᵀ R V` and `Tᵀ D₁₂ T = −Wᵀ S W` with `T = diag(I₆, jp[:, ..m])`: `V =
+/// [ℓ₀; G] T` (4 × (6 + m)), `R = [m0, m1ᵀ; m1, m2]`, `W = [H₀; Y] T` (6 ×
+/// (6 + m)), `S = [m0 P_t, P_t [m1]×; [m1]×ᵀ P_t, Q]`: the same sums,
+/// mapped through the pad Jacobian before they are multiplied out (the
+/// upper triangle, mirrored).
 pub fn contact_linearisation(
     stiffness: &PointMoments,
     damping: &PointMoments,
@@ -986,101 +993,100 @@ pub fn contact_linearisation(
     jp: &SMatrix<f64, 6, 10>,
     m: usize,
 ) -> (ContactBlock, ContactBlock) {
-    type M12 = SMatrix<f64, 12, 12>;
+    let nc = NB + m;
     let nx = skew(n);
-    // Stiffness on (ξ_b, ξ_p).
-    let mut k12 = M12::zeros();
+    let jv = |c: usize| Vector3::new(jp[(0, c)], jp[(1, c)], jp[(2, c)]);
+    let jw = |c: usize| Vector3::new(jp[(3, c)], jp[(4, c)], jp[(5, c)]);
+    // Stiffness: V = [ℓ₀ T; G T], ℓ₀ T = [n, e_b × n, −nᵀ J_v], G T = [0,
+    // [n]×, −[n]× J_ω].
+    let mut k = ContactBlock::zeros();
     if stiffness.m0 > 0.0 {
-        let mut l0 = SMatrix::<f64, 12, 1>::zeros();
+        let mut v = SMatrix::<f64, 4, MAX_CONTACT_COLUMNS>::zeros();
         let c1 = e_b.cross(n);
-        let gm = stiffness.m1.cross(n); // [n]×ᵀ m1 = m1 × n
-        let mut g = SMatrix::<f64, 12, 1>::zeros();
         for q in 0..3 {
-            l0[q] = n[q];
-            l0[3 + q] = c1[q];
-            l0[6 + q] = -n[q];
-            g[3 + q] = gm[q];
-            g[9 + q] = -gm[q];
-        }
-        let lg = l0 * g.transpose();
-        k12 = l0 * l0.transpose() * stiffness.m0 + lg + lg.transpose();
-        let sm = nx.transpose() * stiffness.m2 * nx;
-        for r in 0..3 {
-            for c in 0..3 {
-                let v = sm[(r, c)];
-                k12[(3 + r, 3 + c)] += v;
-                k12[(3 + r, 9 + c)] -= v;
-                k12[(9 + r, 3 + c)] -= v;
-                k12[(9 + r, 9 + c)] += v;
+            v[(0, q)] = n[q];
+            v[(0, 3 + q)] = c1[q];
+            for r in 0..3 {
+                v[(1 + r, 3 + q)] = nx[(r, q)];
             }
         }
-        k12 = -k12;
+        for c in 0..m {
+            v[(0, NB + c)] = -n.dot(&jv(c));
+            let g = -n.cross(&jw(c));
+            for r in 0..3 {
+                v[(1 + r, NB + c)] = g[r];
+            }
+        }
+        let (m0, m1, m2) = (stiffness.m0, stiffness.m1, stiffness.m2);
+        let r = nalgebra::Matrix4::new(
+            m0,
+            m1[0],
+            m1[1],
+            m1[2],
+            m1[0],
+            m2[(0, 0)],
+            m2[(0, 1)],
+            m2[(0, 2)],
+            m1[1],
+            m2[(1, 0)],
+            m2[(1, 1)],
+            m2[(1, 2)],
+            m1[2],
+            m2[(2, 0)],
+            m2[(2, 1)],
+            m2[(2, 2)],
+        );
+        symmetric_product(&v, &(r * v), nc, &mut k);
     }
-    // Damping on (ξ_b, ξ_p).
-    let mut d12 = M12::zeros();
+    // Damping: W = [H₀ T; Y T], H₀ T = [−I, [e_b]×, J_v], Y T = [0, I, −J_ω].
+    let mut d = ContactBlock::zeros();
     if damping.m0 > 0.0 {
-        let pt = Matrix3::identity() - n * n.transpose();
+        let mut w = SMatrix::<f64, 6, MAX_CONTACT_COLUMNS>::zeros();
         let eb = skew(e_b);
-        // H₀ = [−I, [e_b]×, I, 0]; P_t H₀ and H₀ᵀ P_t H₀ by blocks.
-        let mut h0 = SMatrix::<f64, 3, 12>::zeros();
-        h0.fixed_view_mut::<3, 3>(0, 0)
-            .copy_from(&(-Matrix3::identity()));
-        h0.fixed_view_mut::<3, 3>(0, 3).copy_from(&eb);
-        h0.fixed_view_mut::<3, 3>(0, 6)
-            .copy_from(&Matrix3::identity());
-        let pth0 = pt * h0;
-        d12 = h0.transpose() * pth0 * damping.m0;
-        // Cross term Yᵀ [m1]×ᵀ P_t H₀ (and its transpose): rows ω_b (+),
-        // ω_p (−).
-        let x = skew(&damping.m1).transpose() * pth0;
-        let qm = Matrix3::identity() * damping.m2.trace()
-            - damping.m2
-            - nx * damping.m2 * nx.transpose();
         for r in 0..3 {
-            for c in 0..12 {
-                let v = x[(r, c)];
-                d12[(3 + r, c)] += v;
-                d12[(9 + r, c)] -= v;
-                d12[(c, 3 + r)] += v;
-                d12[(c, 9 + r)] -= v;
-            }
-            for c in 0..3 {
-                let v = qm[(r, c)];
-                d12[(3 + r, 3 + c)] += v;
-                d12[(3 + r, 9 + c)] -= v;
-                d12[(9 + r, 3 + c)] -= v;
-                d12[(9 + r, 9 + c)] += v;
+            w[(r, r)] = -1.0;
+            w[(3 + r, 3 + r)] = 1.0;
+            for q in 0..3 {
+                w[(r, 3 + q)] = eb[(r, q)];
             }
         }
-        d12 = -d12;
+        for c in 0..m {
+            let (a, b) = (jv(c), jw(c));
+            for r in 0..3 {
+                w[(r, NB + c)] = a[r];
+                w[(3 + r, NB + c)] = -b[r];
+            }
+        }
+        let pt = Matrix3::identity() - n * n.transpose();
+        let m2 = damping.m2;
+        let ptm1 = pt * skew(&damping.m1);
+        let qm = Matrix3::identity() * m2.trace() - m2 - nx * m2 * nx.transpose();
+        let mut sm = nalgebra::Matrix6::<f64>::zeros();
+        sm.fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&(pt * damping.m0));
+        sm.fixed_view_mut::<3, 3>(0, 3).copy_from(&ptm1);
+        sm.fixed_view_mut::<3, 3>(3, 0).copy_from(&ptm1.transpose());
+        sm.fixed_view_mut::<3, 3>(3, 3).copy_from(&qm);
+        symmetric_product(&w, &(sm * w), nc, &mut d);
     }
-    (map_pad(&k12, jp, m), map_pad(&d12, jp, m))
+    (k, d)
 }
 
-/// `Tᵀ A T` for `T = diag(I₆, jp[:, ..m])`: a 12 × 12 block on (box twist,
-/// pad twist) onto (box twist, the pad's m coordinates).
-fn map_pad(a: &SMatrix<f64, 12, 12>, jp: &SMatrix<f64, 6, 10>, m: usize) -> ContactBlock {
-    let abb = a.fixed_view::<6, 6>(0, 0);
-    let abp = a.fixed_view::<6, 6>(0, 6);
-    let apb = a.fixed_view::<6, 6>(6, 0);
-    let app = a.fixed_view::<6, 6>(6, 6);
-    let bp = abp * jp;
-    let pb = jp.transpose() * apb;
-    let pp = jp.transpose() * (app * jp);
-    let mut out = ContactBlock::zeros();
-    out.fixed_view_mut::<6, 6>(0, 0).copy_from(&abb);
-    for r in 0..6 {
-        for c in 0..m {
-            out[(r, 6 + c)] = bp[(r, c)];
-            out[(6 + c, r)] = pb[(c, r)];
+/// `out = −Aᵀ B` on the leading `nc` × `nc` block for `B = S A`, `S`
+/// symmetric: the upper triangle, mirrored.
+fn symmetric_product<const R: usize>(
+    a: &SMatrix<f64, R, MAX_CONTACT_COLUMNS>,
+    b: &SMatrix<f64, R, MAX_CONTACT_COLUMNS>,
+    nc: usize,
+    out: &mut ContactBlock,
+) {
+    for c in 0..nc {
+        for r in 0..=c {
+            let v = -a.column(r).dot(&b.column(c));
+            out[(r, c)] = v;
+            out[(c, r)] = v;
         }
     }
-    for r in 0..m {
-        for c in 0..m {
-            out[(6 + r, 6 + c)] = pp[(r, c)];
-        }
-    }
-    out
 }
 
 /// A square block on the coordinates of one contact (box + one pad).
