@@ -234,6 +234,13 @@ impl PointMoments {
     }
 }
 
+/// `(sin, cos)` of `2π (j + ½) / spokes`, j < spokes.
+fn ray_angles(spokes: usize) -> Vec<(f64, f64)> {
+    (0..spokes)
+        .map(|j| (std::f64::consts::TAU * (j as f64 + 0.5) / spokes as f64).sin_cos())
+        .collect()
+}
+
 /// 2-D moments of a weight over pad-plane points: Σc, Σc p, Σc p pᵀ.
 #[derive(Debug, Clone, Copy, Default)]
 struct Moments2 {
@@ -294,6 +301,9 @@ pub struct ContactModel {
     /// Inverse of the statics matrix [1 1 1; s_x; s_y]: barycentric shares
     /// β(p) = inv · (1, p_x, p_y).
     statics_inv: Matrix3<f64>,
+    /// `(sin, cos)` of the full-contact rays' angles from φ, `2π (j + ½) /
+    /// spokes` (for `params.spokes` at construction).
+    ring: Vec<(f64, f64)>,
 }
 
 /// What one contact evaluation sums up, written into its
@@ -327,10 +337,11 @@ impl ContactModel {
             reason: "cells are collinear".into(),
         })?;
         Ok(Self {
-            params,
             radius: geometry.radius,
             cells,
             statics_inv: inv,
+            ring: ray_angles(params.spokes),
+            params,
         })
     }
 
@@ -431,6 +442,10 @@ impl ContactModel {
             );
             return;
         };
+        // Full contact: the rays' directions by the angle sum from φ's (a
+        // table of the fixed offsets; directly if `params.spokes` changed).
+        let (sin_phi, cos_phi) = phi.sin_cos();
+        let ring = (self.ring.len() == spokes).then_some(&self.ring);
         let n_pts = rings * spokes;
         out.points.clear();
         out.points.resize(n_pts, Vector2::zeros());
@@ -467,7 +482,13 @@ impl ContactModel {
                 ),
                 Some(g) => (phi + g * ga_x[j], g * ga_w[j]),
             };
-            let (sn, cs) = theta.sin_cos();
+            let (sn, cs) = match (arc, ring) {
+                (None, Some(ring)) => {
+                    let (sa, ca) = ring[j];
+                    (sin_phi * ca + cos_phi * sa, cos_phi * ca - sin_phi * sa)
+                }
+                _ => theta.sin_cos(),
+            };
             // Along the ray δ(r) = d0 + s r, s = |g| cos(θ − φ): contact
             // where that is positive, clipped to [0, R].
             let slope = gx * cs + gy * sn;

@@ -914,10 +914,17 @@ impl StepSystem {
     /// `a = M − h D − h² K`.
     fn fill(&self, a: &mut DMatrix<f64>, h: f64) {
         let n = self.f.len();
+        debug_assert!(a.shape() == self.d.shape() && a.shape() == self.k.shape());
+        let hh = h * h;
+        for ((a, d), k) in a
+            .as_mut_slice()
+            .iter_mut()
+            .zip(self.d.as_slice())
+            .zip(self.k.as_slice())
+        {
+            *a = -h * d - hh * k;
+        }
         for r in 0..n {
-            for c in 0..n {
-                a[(r, c)] = -h * self.d[(r, c)] - h * h * self.k[(r, c)];
-            }
             a[(r, r)] += self.mass[r];
         }
         for r in 0..3 {
