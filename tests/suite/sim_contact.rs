@@ -601,3 +601,87 @@ fn tipped_rim_patch_matches_an_independent_closed_form() {
     }
     println!("worst torsion error of the default rule: {worst:.2e}");
 }
+
+/// The evaluation's force, moment, normal load and CoP (formed from the
+/// 2-D moments of `k dA` and of friction's coefficient) against their
+/// definition summed point by point over the same quadrature points: the
+/// normal force per point `k δ dA` read from a frictionless evaluation
+/// (its load is `−n·e_z k δ dA`), the slip and friction per point from the
+/// velocity fields. A tipped pad off its centre (the arc rule) and a
+/// pressed one (full contact), both sliding and spinning over a moving box
+/// and clipped by a face edge.
+#[test]
+fn contact_sums_are_the_per_point_sums() {
+    let params = ContactParams::default();
+    let mu = params.friction;
+    let vreg = params.slip_velocity;
+    let frictionless = model(ContactParams {
+        friction: 0.0,
+        ..params.clone()
+    });
+    let m = model(params);
+    // A face ending at world x = 0.01 (0.11 wide), normal +z.
+    let face = FacePlane {
+        pose: Isometry3::translation(-0.045, 0.0, 0.0),
+        half_extents: Vector2::new(0.055, 0.1),
+    };
+    let pad_v = BodyVelocity {
+        point: Vector3::new(0.003, -0.002, 0.0),
+        linear: Vector3::new(2e-3, -1e-3, 5e-5),
+        angular: Vector3::new(0.05, -0.02, 0.4),
+    };
+    let box_v = BodyVelocity {
+        point: Vector3::new(0.0, 0.01, -0.03),
+        linear: Vector3::new(-4e-4, 6e-4, 0.0),
+        angular: Vector3::new(0.01, 0.03, -0.1),
+    };
+    let at = |v: &BodyVelocity, x: &Vector3<f64>| v.linear + v.angular.cross(&(x - v.point));
+    for (depth, tip) in [(-2e-3, 8f64.to_radians()), (4e-4, 3f64.to_radians())] {
+        let pose = pad_pose(depth, tip);
+        let normal = frictionless.evaluate(&pose, &pad_v, &face, &box_v);
+        let r = m.evaluate(&pose, &pad_v, &face, &box_v);
+        assert!(r.active_points > 50 && r.active_points < r.points.len());
+        assert_eq!(r.points, normal.points);
+        let rot = pose.rotation.to_rotation_matrix();
+        let (ex, ey, ez) = (
+            rot.matrix().column(0).into_owned(),
+            rot.matrix().column(1).into_owned(),
+            rot.matrix().column(2).into_owned(),
+        );
+        let n = face.normal();
+        let o = pose.translation.vector;
+        let (mut force, mut moment, mut total, mut first) =
+            (Vector3::zeros(), Vector3::zeros(), 0.0, Vector2::zeros());
+        for (q, p) in r.points.iter().enumerate() {
+            let fnorm = -normal.loads[q] / n.dot(&ez);
+            if fnorm == 0.0 {
+                assert_eq!(r.loads[q], 0.0);
+                continue;
+            }
+            let arm = ex * p.x + ey * p.y;
+            let v = at(&pad_v, &(o + arm)) - at(&box_v, &(o + arm));
+            let vt = v - n * v.dot(&n);
+            let c = mu * fnorm / vt.norm().max(vreg);
+            let f = -n * fnorm + vt * c;
+            let load = -fnorm * n.dot(&ez) + c * vt.dot(&ez);
+            assert!(
+                (r.loads[q] - load).abs() <= 1e-12 * load.abs().max(1e-9),
+                "load {q}"
+            );
+            force += f;
+            moment += arm.cross(&f);
+            total += load;
+            first += p * load;
+        }
+        let rel = |a: Vector3<f64>, b: Vector3<f64>| (a - b).norm() / b.norm();
+        let (ef, em) = (rel(r.force_on_box, force), rel(r.moment_on_box, moment));
+        let en = (r.normal_force - total).abs() / total;
+        let ec = (r.cop.unwrap() - first / total).norm() / R;
+        println!(
+            "depth {depth:+.0e} m, tip {:.0}°, {} points in contact: force {ef:.1e}, moment {em:.1e}, normal load {en:.1e}, CoP {ec:.1e} (relative, CoP / R)",
+            tip.to_degrees(),
+            r.active_points
+        );
+        assert!(ef < 1e-12 && em < 1e-12 && en < 1e-12 && ec < 1e-12);
+    }
+}
