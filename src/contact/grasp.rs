@@ -213,12 +213,45 @@ pub fn requirement(
 }
 
 /// Two-pad requirement, warm-starting each pad's exact minimum from a
-/// previous answer's `pads[i].exact.twist`.
+/// previous answer's `pads[i].exact.twist`: [`prepare`], then
+/// [`Prepared::finish`].
 pub fn requirement_warm(
     input: &GraspInput,
     settings: &GraspSettings,
     warm: [Option<Twist>; 2],
 ) -> Result<GraspRequirement, Error> {
+    prepare(input, settings)?.finish(settings, warm)
+}
+
+/// One pad's part of a [`Prepared`] requirement.
+#[derive(Debug, Clone, PartialEq)]
+struct PadPrepared {
+    wrench: Wrench,
+    normal_share: f64,
+    cop: [f64; 2],
+    field: PressureField,
+    uniform_line: f64,
+    cop_line: Option<f64>,
+    ellipsoid: f64,
+    edge: f64,
+}
+
+/// A two-pad requirement up to its exact minima: the input's checks (every
+/// refusal of [`requirement`] but the exact minimum's own, which only
+/// settings already checked here can cause), the pads' friction wrenches
+/// and normal shares, and the closed-form rules. [`Prepared::finish`] adds
+/// the exact minima; [`Prepared::squeeze_exact_bound`] bounds them from two
+/// finished neighbours without computing them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Prepared {
+    mu: f64,
+    safety_factor: f64,
+    misalignment_deg: f64,
+    pads: [PadPrepared; 2],
+}
+
+/// The requirement's checks, wrenches, shares and rules (see [`Prepared`]).
+pub fn prepare(input: &GraspInput, settings: &GraspSettings) -> Result<Prepared, Error> {
     let misalignment_deg = check_input(input, settings)?;
 
     let k = settings.safety_factor;
@@ -237,37 +270,175 @@ pub fn requirement_warm(
         let f_loc = p.pose.rotation.inverse() * share_f;
         let m_loc = p.pose.rotation.inverse() * m_i;
         let wrench = Wrench::new(f_loc.x, f_loc.y, m_loc.z);
+        // The exact minimum's own check of its wrench (its field names are
+        // built only for an error).
+        if !(wrench.fx.is_finite() && wrench.fy.is_finite() && wrench.tau.is_finite()) {
+            wrench.validate("wrench")?;
+        }
         let field = PressureField::from_cop(r, p.cop).map_err(|e| rename_cop(e, i))?;
-        let exact = min_normal_force_with(&field, &wrench, mu, warm[i], &settings.min)?;
         let pd = p.cop.norm();
         let rule = |m: Method| {
             rule_normal_force(m, &wrench, mu, r, pd, settings.edge_tilt).unwrap_or(f64::NAN)
         };
-        let cop_line = rule_normal_force(Method::CopLine, &wrench, mu, r, pd, settings.edge_tilt);
-        pads.push(PadRequirement {
+        pads.push(PadPrepared {
             wrench,
             normal_share: f_loc.z,
             cop: [p.cop.x, p.cop.y],
-            field: field.kind(),
-            normal_force: MethodForces {
-                exact: exact.f_n,
-                uniform_line: rule(Method::UniformLine),
-                cop_line,
-                ellipsoid: rule(Method::Ellipsoid),
-                edge: rule(Method::Edge),
-            },
-            exact,
+            field,
+            uniform_line: rule(Method::UniformLine),
+            cop_line: rule_normal_force(Method::CopLine, &wrench, mu, r, pd, settings.edge_tilt),
+            ellipsoid: rule(Method::Ellipsoid),
+            edge: rule(Method::Edge),
         });
     }
-    let need = |p: &PadRequirement| p.normal_force.map(|f| f - p.normal_share);
-    let squeeze = need(&pads[0]).map2(&need(&pads[1]), |a, b| a.max(b).max(0.0));
-    Ok(GraspRequirement {
-        mu_effective: mu,
+    // The exact minimum's check of the friction coefficient it is given.
+    super::in_range("mu", mu, super::MU_RANGE)?;
+    let [p0, p1]: [PadPrepared; 2] = pads.try_into().expect("two pads");
+    Ok(Prepared {
+        mu,
         safety_factor: k,
         misalignment_deg,
-        pads: [pads[0], pads[1]],
-        squeeze,
+        pads: [p0, p1],
     })
+}
+
+impl Prepared {
+    /// The requirement with its exact minima, warm-started from a previous
+    /// answer's `pads[i].exact.twist`.
+    pub fn finish(
+        &self,
+        settings: &GraspSettings,
+        warm: [Option<Twist>; 2],
+    ) -> Result<GraspRequirement, Error> {
+        let mut pads = Vec::with_capacity(2);
+        for (i, p) in self.pads.iter().enumerate() {
+            let exact =
+                min_normal_force_with(&p.field, &p.wrench, self.mu, warm[i], &settings.min)?;
+            pads.push(PadRequirement {
+                wrench: p.wrench,
+                normal_share: p.normal_share,
+                cop: p.cop,
+                field: p.field.kind(),
+                normal_force: MethodForces {
+                    exact: exact.f_n,
+                    uniform_line: p.uniform_line,
+                    cop_line: p.cop_line,
+                    ellipsoid: p.ellipsoid,
+                    edge: p.edge,
+                },
+                exact,
+            });
+        }
+        let need = |p: &PadRequirement| p.normal_force.map(|f| f - p.normal_share);
+        let squeeze = need(&pads[0]).map2(&need(&pads[1]), |a, b| a.max(b).max(0.0));
+        Ok(GraspRequirement {
+            mu_effective: self.mu,
+            safety_factor: self.safety_factor,
+            misalignment_deg: self.misalignment_deg,
+            pads: [pads[0], pads[1]],
+            squeeze,
+        })
+    }
+
+    /// The squeeze force of a closed-form rule (`None` for
+    /// [`Method::Exact`], which needs [`Prepared::finish`], and where the
+    /// rule is undefined): the same value as the finished requirement's
+    /// `squeeze.get(method)`.
+    pub fn rule_squeeze(&self, method: Method) -> Option<f64> {
+        let f = |p: &PadPrepared| match method {
+            Method::Exact => None,
+            Method::UniformLine => Some(p.uniform_line),
+            Method::CopLine => p.cop_line,
+            Method::Ellipsoid => Some(p.ellipsoid),
+            Method::Edge => Some(p.edge),
+        };
+        let [a, b] = &self.pads;
+        let (fa, fb) = (f(a)?, f(b)?);
+        Some((fa - a.normal_share).max(fb - b.normal_share).max(0.0))
+    }
+
+    /// An upper bound on this requirement's exact squeeze force from two
+    /// finished requirements `a` and `b` (each with its [`Prepared`]), with
+    /// weight `lambda` ∈ [0, 1] on `a`; `None` when no bound holds (a field
+    /// that is not the uniform disk, different fields or μ, a non-finite
+    /// value).
+    ///
+    /// Per pad, `g(w, s) = f_n*(w) − s` is convex in the wrench `w` and the
+    /// normal share `s` (`f_n*` is the support function of a convex set: a
+    /// maximum of functions linear in `w`), and `f_n*` is subadditive. On
+    /// the uniform disk (rotationally and mirror symmetric) `f_n*` depends
+    /// on `|f|` and `|τ|` only, so with `y = (|f|, |τ|, s)`,
+    /// `g = g̃(y) = f_n*(|f|, 0, |τ|) − s`, again convex. With
+    /// `y = λ y_a + (1 − λ) y_b + d`,
+    /// `g ≤ λ g_a + (1 − λ) g_b + f_n*(d_f, 0, d_τ) − d_s`, and
+    /// `f_n*(d_f, 0, d_τ) ≤ |d_f|/μ + |d_τ|/(μ m₁)`, `m₁ = ∫ p₁ |r| dA = 2R/3`
+    /// (the minima of a pure force and of a pure moment, both equalities).
+    ///
+    /// A second bound, the smaller of the two is returned: by homogeneity
+    /// `f_n* = |f| Φ(ρ)` with `ρ = |τ|/|f|`, `Φ(ρ) = f_n*(1, 0, ρ)` convex and
+    /// even, hence nondecreasing in `ρ ≥ 0`. When this sample's `ρ` is at
+    /// most the larger of the neighbours', `Φ(ρ)` is at most the neighbours'
+    /// chord in `ρ` (or the smaller neighbour's `Φ` below both), all other
+    /// terms exact: `g ≤ |f| Φ̂ − s`. (The first bound is loose where `τ` is
+    /// small, `Φ` flat and `f_n*` almost `|f|/μ`; this one is not.)
+    ///
+    /// The squeeze is `max(0, max_i g_i)`.
+    pub fn squeeze_exact_bound(
+        &self,
+        a: (&Prepared, &GraspRequirement),
+        b: (&Prepared, &GraspRequirement),
+        lambda: f64,
+    ) -> Option<f64> {
+        if !(0.0..=1.0).contains(&lambda) || a.0.mu != self.mu || b.0.mu != self.mu {
+            return None;
+        }
+        let mu = self.mu;
+        let mut bound = 0.0f64;
+        for (i, p) in self.pads.iter().enumerate() {
+            let (pa, pb) = (&a.0.pads[i], &b.0.pads[i]);
+            if pa.field != p.field || pb.field != p.field {
+                return None;
+            }
+            let m1 = p.field.symmetric_radial_moment()?;
+            let ga = a.1.pads[i].normal_force.exact - pa.normal_share;
+            let gb = b.1.pads[i].normal_force.exact - pb.normal_share;
+            let mix = |x: f64, y: f64| lambda * x + (1.0 - lambda) * y;
+            let f = |w: &Wrench| w.fx.hypot(w.fy);
+            let df = f(&p.wrench) - mix(f(&pa.wrench), f(&pb.wrench));
+            let dtau = p.wrench.tau.abs() - mix(pa.wrench.tau.abs(), pb.wrench.tau.abs());
+            let ds = p.normal_share - mix(pa.normal_share, pb.normal_share);
+            let mut gi = mix(ga, gb) + df.abs() / mu + dtau.abs() / (mu * m1) - ds;
+            let fj = f(&p.wrench);
+            let ratio = |p: &PadPrepared, fn_: f64| {
+                let f = f(&p.wrench);
+                (f > 0.0).then(|| (p.wrench.tau.abs() / f, fn_ / f))
+            };
+            if let (Some(x), Some(y)) = (
+                ratio(pa, a.1.pads[i].normal_force.exact),
+                ratio(pb, b.1.pads[i].normal_force.exact),
+            ) && fj > 0.0
+            {
+                let ((r1, phi1), (r2, phi2)) = if x.0 <= y.0 { (x, y) } else { (y, x) };
+                let rj = p.wrench.tau.abs() / fj;
+                let phi = if rj <= r1 {
+                    Some(phi1)
+                } else if rj <= r2 {
+                    let t = (rj - r1) / (r2 - r1);
+                    Some(phi1.max(phi2).min(phi1 + (phi2 - phi1) * t))
+                } else {
+                    None
+                };
+                if let Some(phi) = phi {
+                    gi = gi.min(fj * phi - p.normal_share);
+                }
+            }
+            if !gi.is_finite() {
+                return None;
+            }
+            bound = bound.max(gi);
+        }
+        Some(bound)
+    }
 }
 
 /// The input's checks (mass, CoM, gravity, pad poses and CoPs), and the

@@ -293,6 +293,21 @@ impl PressureField {
     pub fn cop(&self) -> Vector2<f64> {
         self.cop
     }
+
+    /// `∫ p₁ |r| dA` (m) when the field is the uniform disk (a linear field
+    /// with a centred CoP), `None` otherwise: `2R/3`. For this centrally
+    /// symmetric field the sliding power is bounded below by `|v|` and by
+    /// `|ω| ∫ p₁ |r| dA`, which bounds the exact minimum normal force of a
+    /// pure force by `|f|/μ` and of a pure moment by `|τ|/(μ ∫ p₁ |r| dA)`
+    /// (see [`super::grasp::Prepared::squeeze_exact_bound`]).
+    pub fn symmetric_radial_moment(&self) -> Option<f64> {
+        match &self.repr {
+            Repr::Linear { region, g, .. } if region.is_disk() && *g == Vector2::zeros() => {
+                Some(2.0 * self.radius / 3.0)
+            }
+            _ => None,
+        }
+    }
     /// Normalised pressure `p₁(x)` at `x` (1/m²; 0 outside the contact).
     /// For a sampled field this is undefined (point forces) and returns 0.
     pub fn pressure(&self, x: &Vector2<f64>) -> f64 {

@@ -9,7 +9,10 @@ use super::collocation::{Collocation, Constraints, Family, Grasp, Mode, Setup, S
 use super::file::{self, BoxInfo, FamilyViolation, Input, Inputs, Plan, Pose, SolverReport};
 use super::sqp::{self, IterationInfo, Status};
 use crate::contact::Twist;
-use crate::contact::grasp::{GRAVITY, GraspInput, GraspSettings, PadContact, requirement_warm};
+use crate::contact::grasp::{
+    self, GRAVITY, GraspInput, GraspRequirement, GraspSettings, PadContact, Prepared,
+};
+use crate::contact::rules::Method;
 use crate::robot::{Robot, Side};
 use crate::task::{ForceMethod, LoadedTask, Task};
 
@@ -820,13 +823,21 @@ impl<'a> SegmentChecker<'a> {
     }
 
     /// Segment k, from configuration `a` to `b`.
+    ///
+    /// The geometric checks and the closed-form (paper) force run at every
+    /// sample. The exact minima run at the segment's ends (its start is the
+    /// last segment's end) and then only at the samples whose bound
+    /// ([`Prepared::squeeze_exact_bound`] from the nearest finished samples
+    /// on either side) could exceed the largest exact squeeze found: the
+    /// segment's maximum is the same as from minimising at every sample
+    /// (within `BOUND_SLACK`, far above the minima's quadrature error).
     fn check(&mut self, k: usize, a: &[f64], b: &[f64]) -> Result<file::Segment, Error> {
         let steps = self.task.force.steps.max(1);
         let mut min_d = f64::INFINITY;
         let mut worst_v = 0.0f64;
         let mut worst_f = String::new();
-        let mut req_exact = 0.0f64;
         let mut req_paper = 0.0f64;
+        let mut samples: Vec<Sample> = Vec::with_capacity(steps + 1);
         for s in 0..=steps {
             let sample = match self.previous.take() {
                 Some(p) if s == 0 => p,
@@ -847,11 +858,8 @@ impl<'a> SegmentChecker<'a> {
                 worst_v = v;
                 worst_f = f.to_string();
             }
-            req_exact = req_exact.max(sample.exact);
             req_paper = req_paper.max(sample.paper);
-            if s == steps {
-                self.previous = Some(sample);
-            }
+            samples.push(sample);
         }
         if min_d < 0.0 {
             return Err(Error::Failed(format!(
@@ -861,6 +869,10 @@ impl<'a> SegmentChecker<'a> {
                 k + 2
             )));
         }
+        let req_exact = self.exact_maximum(k, &mut samples)?;
+        let last = samples.pop().expect("a segment has samples");
+        self.warm = last.warm();
+        self.previous = Some(last);
         let method_req = match self.task.force.method {
             ForceMethod::Exact => req_exact,
             ForceMethod::Paper => req_paper,
@@ -879,9 +891,78 @@ impl<'a> SegmentChecker<'a> {
         })
     }
 
+    /// The largest exact squeeze force over segment k's samples: the ends
+    /// minimised (the start warm-started from the last segment's end, the
+    /// end from the start), then, largest bound first, every sample whose
+    /// bound from its finished neighbours is not clearly below the largest
+    /// found, warm-started from its left neighbour.
+    fn exact_maximum(&mut self, k: usize, samples: &mut [Sample]) -> Result<f64, Error> {
+        let n = samples.len() - 1;
+        let warm = self.warm;
+        self.finish(k, &mut samples[0], warm)?;
+        let warm = samples[0].warm();
+        self.finish(k, &mut samples[n], warm)?;
+        let exact = |s: &Sample| s.req.as_ref().map(|r| r.squeeze.exact);
+        let mut best = exact(&samples[0])
+            .unwrap_or(0.0)
+            .max(exact(&samples[n]).unwrap_or(0.0));
+        loop {
+            // The unfinished sample with the largest bound (∞ without one).
+            let mut pick: Option<(f64, usize, usize)> = None;
+            let mut left = 0;
+            for j in 1..n {
+                if samples[j].req.is_some() {
+                    left = j;
+                    continue;
+                }
+                let right = (j + 1..=n)
+                    .find(|&i| samples[i].req.is_some())
+                    .expect("the end is finished");
+                let lambda = (right - j) as f64 / (right - left) as f64;
+                let (sl, sr) = (&samples[left], &samples[right]);
+                let bound = samples[j]
+                    .prep
+                    .squeeze_exact_bound(
+                        (&sl.prep, sl.req.as_ref().expect("finished")),
+                        (&sr.prep, sr.req.as_ref().expect("finished")),
+                        lambda,
+                    )
+                    .unwrap_or(f64::INFINITY);
+                if bound > best - BOUND_SLACK * (1.0 + best)
+                    && pick.is_none_or(|(b, _, _)| bound > b)
+                {
+                    pick = Some((bound, j, left));
+                }
+            }
+            let Some((_, j, left)) = pick else {
+                return Ok(best);
+            };
+            let warm = samples[left].warm();
+            self.finish(k, &mut samples[j], warm)?;
+            best = best.max(exact(&samples[j]).unwrap_or(0.0));
+        }
+    }
+
+    /// The exact minima of a sample (once).
+    fn finish(
+        &mut self,
+        k: usize,
+        sample: &mut Sample,
+        warm: [Option<Twist>; 2],
+    ) -> Result<(), Error> {
+        if sample.req.is_none() {
+            let r = sample.prep.finish(&self.grasp, warm).map_err(|e| {
+                Error::Failed(format!("segment {}: grip-force requirement: {e}", k + 1))
+            })?;
+            sample.req = Some(r);
+        }
+        Ok(())
+    }
+
     /// The checks at configuration q of segment k: at a node (`node`) the
     /// smallest distance over all pairs; between them only a distance below
-    /// `segment_min` (the segment's smallest so far) matters.
+    /// `segment_min` (the segment's smallest so far) matters. The exact
+    /// minima are left to [`SegmentChecker::exact_maximum`].
     fn sample(
         &mut self,
         k: usize,
@@ -894,19 +975,15 @@ impl<'a> SegmentChecker<'a> {
         // node_rows evaluates the kinematics: reused below.
         self.rows.node_rows(q, 1, 0, false, &mut self.c);
         let ws = self.rows.workspace();
-        let mut sample = Sample {
-            min_d: f64::INFINITY,
-            worst: (0.0, None),
-            exact: 0.0,
-            paper: 0.0,
-        };
+        let mut min_d = f64::INFINITY;
         if task.constraints.collision {
             let above = if node { f64::INFINITY } else { segment_min };
-            sample.min_d = closest_distance(robot, &ws.frames, above, &mut self.order);
+            min_d = closest_distance(robot, &ws.frames, above, &mut self.order);
         }
+        let mut worst = (0.0, None);
         for (tag, v) in self.c.violations() {
-            if v > sample.worst.0 {
-                sample.worst = (v, Some(tag.family));
+            if v > worst.0 {
+                worst = (v, Some(tag.family));
             }
         }
         // Force requirement at this configuration (CoP centred).
@@ -929,15 +1006,28 @@ impl<'a> SegmentChecker<'a> {
                 },
             ],
         };
-        let r = requirement_warm(&input, &self.grasp, self.warm).map_err(|e| {
+        let prep = grasp::prepare(&input, &self.grasp).map_err(|e| {
             Error::Failed(format!("segment {}: grip-force requirement: {e}", k + 1))
         })?;
-        self.warm = [Some(r.pads[0].exact.twist), Some(r.pads[1].exact.twist)];
-        sample.exact = r.squeeze.exact;
-        sample.paper = r.squeeze.cop_line.unwrap_or(r.squeeze.uniform_line);
-        Ok(sample)
+        let paper = prep
+            .rule_squeeze(Method::CopLine)
+            .or_else(|| prep.rule_squeeze(Method::UniformLine))
+            .unwrap_or(f64::NAN);
+        Ok(Sample {
+            min_d,
+            worst,
+            paper,
+            prep,
+            req: None,
+        })
     }
 }
+
+/// Relative slack of the exact-force bounds: a sample is left unminimised
+/// only when its bound is below the segment's largest exact squeeze by
+/// more than this (times 1 + that squeeze in N), far above the minima's
+/// quadrature and convergence error (~1e-12).
+const BOUND_SLACK: f64 = 1e-9;
 
 /// The smallest signed distance of the checked pairs at `frames` (∞ when
 /// none is computed), exact whenever it is below `above`: pairs are visited
@@ -1084,9 +1174,22 @@ struct Sample {
     min_d: f64,
     /// Largest grasp-row violation and its family.
     worst: (f64, Option<Family>),
-    /// Squeeze force required by the exact minimum and the paper's line.
-    exact: f64,
+    /// Squeeze force required by the paper's line.
     paper: f64,
+    /// The grip-force requirement up to its exact minima, and with them
+    /// once computed.
+    prep: Prepared,
+    req: Option<GraspRequirement>,
+}
+
+impl Sample {
+    /// The exact minima's slip twists, to warm-start the next minima.
+    fn warm(&self) -> [Option<Twist>; 2] {
+        match &self.req {
+            Some(r) => [Some(r.pads[0].exact.twist), Some(r.pads[1].exact.twist)],
+            None => [None, None],
+        }
+    }
 }
 
 /// The box pose at a configuration: centred between the pads, rotating with

@@ -177,3 +177,124 @@ fn bad_grasp_inputs() {
             .contains("safety_factor")
     );
 }
+
+#[test]
+fn pure_moment_on_the_uniform_disk_needs_three_halves_tau_over_mu_r() {
+    // Pure torsion about the centre of a uniform disk: the CoR is the
+    // centre, h = |ω| ∫ p |r| dA = |ω| 2R/3, so f_n* = 3|τ|/(2μR); and the
+    // field reports that moment as its symmetric radial moment.
+    use padgrip::contact::{PressureField, Wrench, min_normal_force};
+    let r = 0.025;
+    let field = PressureField::from_cop(r, Vector2::zeros()).unwrap();
+    assert_eq!(field.symmetric_radial_moment(), Some(2.0 * r / 3.0));
+    for tau in [1e-3, -4e-3] {
+        let m = min_normal_force(&field, &Wrench::new(0.0, 0.0, tau), 0.8, None).unwrap();
+        let want = 1.5 * tau.abs() / (0.8 * r);
+        assert!((m.f_n - want).abs() < 1e-9 * want, "{} vs {want}", m.f_n);
+    }
+    let off = PressureField::from_cop(r, Vector2::new(0.002, 0.0)).unwrap();
+    assert_eq!(off.symmetric_radial_moment(), None);
+}
+
+/// The input with both pads turned by `rot` about the grasp centre, and the
+/// CoM moved by `dc`.
+fn turned(input: &GraspInput, rot: nalgebra::UnitQuaternion<f64>, dc: Vector3<f64>) -> GraspInput {
+    let o = (input.pads[0].pose.translation.vector + input.pads[1].pose.translation.vector) / 2.0;
+    let mut out = *input;
+    for p in &mut out.pads {
+        let t = o + rot * (p.pose.translation.vector - o);
+        p.pose = nalgebra::Isometry3::from_parts(t.into(), rot * p.pose.rotation);
+    }
+    out.com = o + rot * (input.com - o) + dc;
+    out
+}
+
+#[test]
+fn prepared_requirement_is_the_requirement_and_its_bound_holds() {
+    use padgrip::contact::rules::Method;
+    let (input, s) = setup(&["--mass", "0.3", "--com-offset", "0.01,0.005,0.02"]);
+    let rot = |x: f64, y: f64, z: f64| nalgebra::UnitQuaternion::from_euler_angles(x, y, z);
+    // Three grasps along a turning, shifting path; the middle one bounded
+    // from the other two for several weights (the bound is rigorous for any
+    // λ in [0, 1]), and tight when both neighbours are the grasp itself.
+    let path = [
+        turned(&input, rot(0.0, 0.0, 0.0), Vector3::zeros()),
+        turned(
+            &input,
+            rot(0.10, -0.05, 0.3),
+            Vector3::new(0.002, 0.0, -0.004),
+        ),
+        turned(
+            &input,
+            rot(0.25, -0.02, 0.7),
+            Vector3::new(0.0, 0.006, 0.003),
+        ),
+        turned(
+            &input,
+            rot(-0.2, 0.15, -0.4),
+            Vector3::new(-0.01, 0.0, 0.01),
+        ),
+    ];
+    let prep: Vec<_> = path
+        .iter()
+        .map(|i| grasp::prepare(i, &s).unwrap())
+        .collect();
+    let fin: Vec<_> = prep
+        .iter()
+        .map(|p| p.finish(&s, [None, None]).unwrap())
+        .collect();
+    for (i, (p, f)) in path.iter().zip(&fin).enumerate() {
+        // Same operations as requirement: the same numbers to the bit.
+        assert_eq!(&grasp::requirement(p, &s).unwrap(), f, "grasp {i}");
+        for m in [
+            Method::UniformLine,
+            Method::CopLine,
+            Method::Ellipsoid,
+            Method::Edge,
+        ] {
+            assert_eq!(prep[i].rule_squeeze(m), f.squeeze.get(m), "{m:?}");
+        }
+        assert_eq!(prep[i].rule_squeeze(Method::Exact), None);
+        let tight = prep[i]
+            .squeeze_exact_bound((&prep[i], f), (&prep[i], f), 0.4)
+            .unwrap();
+        assert!((tight - f.squeeze.exact).abs() < 1e-12 * f.squeeze.exact);
+    }
+    for x in 0..path.len() {
+        for a in 0..path.len() {
+            for b in 0..path.len() {
+                for lambda in [0.0, 0.25, 0.5, 0.9, 1.0] {
+                    let ub = prep[x]
+                        .squeeze_exact_bound((&prep[a], &fin[a]), (&prep[b], &fin[b]), lambda)
+                        .unwrap();
+                    let exact = fin[x].squeeze.exact;
+                    assert!(
+                        ub >= exact * (1.0 - 1e-12),
+                        "{x} from {a},{b} at {lambda}: {ub} < {exact}"
+                    );
+                }
+            }
+        }
+    }
+    assert!(
+        prep[1]
+            .squeeze_exact_bound((&prep[0], &fin[0]), (&prep[2], &fin[2]), 1.5)
+            .is_none()
+    );
+    // Not the uniform disk: no bound.
+    let mut off = path[1];
+    off.pads[0].cop = Vector2::new(0.002, 0.001);
+    let po = grasp::prepare(&off, &s).unwrap();
+    let fo = po.finish(&s, [None, None]).unwrap();
+    assert!(
+        po.squeeze_exact_bound((&po, &fo), (&po, &fo), 0.5)
+            .is_none()
+    );
+    // The refusals are prepare's.
+    let mut bad = path[0];
+    bad.pads[1].pose = bad.pads[0].pose;
+    assert!(matches!(
+        grasp::prepare(&bad, &s).unwrap_err(),
+        Error::PadsNotOpposed { .. }
+    ));
+}
