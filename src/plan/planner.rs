@@ -828,9 +828,9 @@ impl<'a> SegmentChecker<'a> {
     /// sample. The exact minima run at the segment's ends (its start is the
     /// last segment's end) and then only at the samples whose bound
     /// ([`Prepared::squeeze_exact_bound`] from the nearest finished samples
-    /// on either side) could exceed the largest exact squeeze found: the
-    /// segment's maximum is the same as from minimising at every sample
-    /// (within `BOUND_SLACK`, far above the minima's quadrature error).
+    /// on either side) exceeds the largest exact squeeze found by more than
+    /// `BOUND_TOLERANCE`: the segment's maximum is the one from minimising
+    /// at every sample, or below it by at most that tolerance.
     fn check(&mut self, k: usize, a: &[f64], b: &[f64]) -> Result<file::Segment, Error> {
         let steps = self.task.force.steps.max(1);
         let mut min_d = f64::INFINITY;
@@ -894,8 +894,8 @@ impl<'a> SegmentChecker<'a> {
     /// The largest exact squeeze force over segment k's samples: the ends
     /// minimised (the start warm-started from the last segment's end, the
     /// end from the start), then, largest bound first, every sample whose
-    /// bound from its finished neighbours is not clearly below the largest
-    /// found, warm-started from its left neighbour.
+    /// bound from its finished neighbours exceeds the largest found (by
+    /// more than `BOUND_TOLERANCE`), warm-started from its left neighbour.
     fn exact_maximum(&mut self, k: usize, samples: &mut [Sample]) -> Result<f64, Error> {
         let n = samples.len() - 1;
         let warm = self.warm;
@@ -928,8 +928,7 @@ impl<'a> SegmentChecker<'a> {
                         lambda,
                     )
                     .unwrap_or(f64::INFINITY);
-                if bound > best - BOUND_SLACK * (1.0 + best)
-                    && pick.is_none_or(|(b, _, _)| bound > b)
+                if bound > best * (1.0 + BOUND_TOLERANCE) && pick.is_none_or(|(b, _, _)| bound > b)
                 {
                     pick = Some((bound, j, left));
                 }
@@ -1023,11 +1022,13 @@ impl<'a> SegmentChecker<'a> {
     }
 }
 
-/// Relative slack of the exact-force bounds: a sample is left unminimised
-/// only when its bound is below the segment's largest exact squeeze by
-/// more than this (times 1 + that squeeze in N), far above the minima's
-/// quadrature and convergence error (~1e-12).
-const BOUND_SLACK: f64 = 1e-9;
+/// Relative tolerance of the exact-force bounds: a sample is left
+/// unminimised when its bound is at most the segment's largest exact
+/// squeeze found times (1 + this), so `force_exact` is the maximum over all
+/// samples or below it by at most this fraction (plus the minima's own
+/// error, ~1e-12). Without it, segments whose samples agree to ~1e-11 N
+/// (most of the peer problem at N = 80) could never skip a sample.
+const BOUND_TOLERANCE: f64 = 1e-9;
 
 /// The smallest signed distance of the checked pairs at `frames` (∞ when
 /// none is computed), exact whenever it is below `above`: pairs are visited
