@@ -441,6 +441,122 @@ impl Prepared {
     }
 }
 
+/// Upper bounds on the exact squeeze force of [`Prepared`] requirements
+/// from finished ones, over any set of requirements with the same uniform
+/// disk field and friction coefficient (a plan's segment checks).
+///
+/// By homogeneity `f_n* = |f| Φ(ρ)`, `ρ = |τ|/|f|`, with `Φ(ρ) =
+/// f_n*(1, 0, ρ)` convex and even (the disk's rotational and mirror
+/// symmetry), hence nondecreasing in `ρ ≥ 0`, and `Φ(0) = 1/μ` (a pure
+/// force). Each finished pad gives a point of Φ; between two points Φ lies
+/// below their chord, so for a requirement whose `ρ` is within the points'
+/// range (`[0, the largest ρ seen]`) `f_n* − s ≤ |f| Φ̂(ρ) − s`, with `Φ̂`
+/// the chord of the nearest points on either side.
+#[derive(Debug, Clone, Default)]
+pub struct ExactEnvelope {
+    /// μ and the field every point is of (the first added).
+    key: Option<(f64, PressureField)>,
+    /// `(ρ, Φ)` sorted by ρ, from `(0, 1/μ)`; one point per ρ (the larger Φ).
+    points: Vec<(f64, f64)>,
+}
+
+impl ExactEnvelope {
+    /// No points yet.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Points of Φ so far (the pure-force point included).
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    /// Whether no requirement was added yet.
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+
+    /// Add a finished requirement's pads (those on the uniform disk with
+    /// the first added μ and field; others are left out).
+    pub fn add(&mut self, prep: &Prepared, req: &GraspRequirement) {
+        for (p, r) in prep.pads.iter().zip(&req.pads) {
+            if p.field.symmetric_radial_moment().is_none() {
+                continue;
+            }
+            match &self.key {
+                None => {
+                    self.key = Some((prep.mu, p.field.clone()));
+                    self.points.push((0.0, 1.0 / prep.mu));
+                }
+                Some((mu, field)) if *mu == prep.mu && *field == p.field => {}
+                Some(_) => continue,
+            }
+            let f = p.wrench.fx.hypot(p.wrench.fy);
+            let f_n = r.normal_force.exact;
+            if !(f > 0.0 && f_n.is_finite()) {
+                continue;
+            }
+            let point = (p.wrench.tau.abs() / f, f_n / f);
+            let at = self.points.partition_point(|q| q.0 < point.0);
+            match self.points.get_mut(at) {
+                Some(q) if q.0 == point.0 => q.1 = q.1.max(point.1),
+                _ => self.points.insert(at, point),
+            }
+        }
+    }
+
+    /// An upper bound on `prep`'s exact squeeze force, `None` where the
+    /// points give none (another μ or field, a pad's `ρ` beyond the largest
+    /// point's, no in-plane force).
+    pub fn squeeze_bound(&self, prep: &Prepared) -> Option<f64> {
+        let (mu, field) = self.key.as_ref()?;
+        if *mu != prep.mu {
+            return None;
+        }
+        let mut bound = 0.0f64;
+        for p in &prep.pads {
+            if p.field != *field {
+                return None;
+            }
+            let f = p.wrench.fx.hypot(p.wrench.fy);
+            if !(f > 0.0) {
+                return None;
+            }
+            let rho = p.wrench.tau.abs() / f;
+            let hi = self.points.partition_point(|q| q.0 < rho);
+            let &(r2, phi2) = self.points.get(hi)?;
+            let phi = if r2 == rho || hi == 0 {
+                phi2
+            } else {
+                let (r1, phi1) = self.points[hi - 1];
+                let t = (rho - r1) / (r2 - r1);
+                (phi1 + (phi2 - phi1) * t).min(phi1.max(phi2))
+            };
+            let g = f * phi - p.normal_share;
+            if !g.is_finite() {
+                return None;
+            }
+            bound = bound.max(g);
+        }
+        Some(bound)
+    }
+
+    /// The larger of the pads' `ρ = |τ|/|f|` (∞ without an in-plane force).
+    pub fn torsion_ratio(prep: &Prepared) -> f64 {
+        prep.pads
+            .iter()
+            .map(|p| {
+                let f = p.wrench.fx.hypot(p.wrench.fy);
+                if f > 0.0 {
+                    p.wrench.tau.abs() / f
+                } else {
+                    f64::INFINITY
+                }
+            })
+            .fold(0.0, f64::max)
+    }
+}
+
 /// The input's checks (mass, CoM, gravity, pad poses and CoPs), and the
 /// pads' misalignment (the angle between one normal and the other's
 /// opposite, deg), refused beyond `settings.max_misalignment_deg`.

@@ -10,7 +10,7 @@ use super::file::{self, BoxInfo, FamilyViolation, Input, Inputs, Plan, Pose, Sol
 use super::sqp::{self, IterationInfo, Status};
 use crate::contact::Twist;
 use crate::contact::grasp::{
-    self, GRAVITY, GraspInput, GraspRequirement, GraspSettings, PadContact, Prepared,
+    self, ExactEnvelope, GRAVITY, GraspInput, GraspRequirement, GraspSettings, PadContact, Prepared,
 };
 use crate::contact::rules::Method;
 use crate::robot::{Robot, Side};
@@ -787,7 +787,10 @@ struct SegmentChecker<'a> {
     rot_left: UnitQuaternion<f64>,
     rot_box: UnitQuaternion<f64>,
     c: Constraints,
+    /// The last finished sample's slip twists.
     warm: [Option<Twist>; 2],
+    /// The finished minima's envelope (see [`ExactEnvelope`]).
+    envelope: ExactEnvelope,
     /// The last segment's end sample.
     previous: Option<Sample>,
 }
@@ -818,6 +821,7 @@ impl<'a> SegmentChecker<'a> {
             rot_box: start.rot_box,
             c: Constraints::default(),
             warm: [None, None],
+            envelope: ExactEnvelope::new(),
             previous: None,
         }
     }
@@ -870,9 +874,7 @@ impl<'a> SegmentChecker<'a> {
             )));
         }
         let req_exact = self.exact_maximum(k, &mut samples)?;
-        let last = samples.pop().expect("a segment has samples");
-        self.warm = last.warm();
-        self.previous = Some(last);
+        self.previous = samples.pop();
         let method_req = match self.task.force.method {
             ForceMethod::Exact => req_exact,
             ForceMethod::Paper => req_paper,
@@ -891,54 +893,64 @@ impl<'a> SegmentChecker<'a> {
         })
     }
 
-    /// The largest exact squeeze force over segment k's samples: the ends
-    /// minimised (the start warm-started from the last segment's end, the
-    /// end from the start), then, largest bound first, every sample whose
-    /// bound from its finished neighbours exceeds the largest found (by
-    /// more than `BOUND_TOLERANCE`), warm-started from its left neighbour.
+    /// The largest exact squeeze force over segment k's samples, minimising
+    /// (largest bound first) every sample whose bound exceeds the largest
+    /// found in the segment by more than `BOUND_TOLERANCE`. A sample's bound
+    /// is the smaller of the plan's envelope of finished minima
+    /// ([`ExactEnvelope::squeeze_bound`]) and, between two finished samples
+    /// of the segment, [`Prepared::squeeze_exact_bound`]; a sample with
+    /// neither is minimised, the one with the largest torsion ratio first
+    /// (it extends the envelope furthest). Minima are warm-started from the
+    /// nearest finished sample of the segment (the last finished one
+    /// before the segment when there is none).
     fn exact_maximum(&mut self, k: usize, samples: &mut [Sample]) -> Result<f64, Error> {
         let n = samples.len() - 1;
-        let warm = self.warm;
-        self.finish(k, &mut samples[0], warm)?;
-        let warm = samples[0].warm();
-        self.finish(k, &mut samples[n], warm)?;
         let exact = |s: &Sample| s.req.as_ref().map(|r| r.squeeze.exact);
-        let mut best = exact(&samples[0])
-            .unwrap_or(0.0)
-            .max(exact(&samples[n]).unwrap_or(0.0));
+        let mut best = exact(&samples[0]).unwrap_or(0.0);
         loop {
-            // The unfinished sample with the largest bound (∞ without one).
-            let mut pick: Option<(f64, usize, usize)> = None;
-            let mut left = 0;
-            for j in 1..n {
+            // The unfinished sample with the largest (bound, torsion ratio).
+            let mut pick: Option<(f64, f64, usize)> = None;
+            for j in 0..=n {
                 if samples[j].req.is_some() {
-                    left = j;
                     continue;
                 }
-                let right = (j + 1..=n)
-                    .find(|&i| samples[i].req.is_some())
-                    .expect("the end is finished");
-                let lambda = (right - j) as f64 / (right - left) as f64;
-                let (sl, sr) = (&samples[left], &samples[right]);
-                let bound = samples[j]
-                    .prep
-                    .squeeze_exact_bound(
+                let mut bound = self
+                    .envelope
+                    .squeeze_bound(&samples[j].prep)
+                    .unwrap_or(f64::INFINITY);
+                let left = (0..j).rev().find(|&i| samples[i].req.is_some());
+                let right = (j + 1..=n).find(|&i| samples[i].req.is_some());
+                if let (Some(l), Some(r)) = (left, right) {
+                    let lambda = (r - j) as f64 / (r - l) as f64;
+                    let (sl, sr) = (&samples[l], &samples[r]);
+                    if let Some(b) = samples[j].prep.squeeze_exact_bound(
                         (&sl.prep, sl.req.as_ref().expect("finished")),
                         (&sr.prep, sr.req.as_ref().expect("finished")),
                         lambda,
-                    )
-                    .unwrap_or(f64::INFINITY);
-                if bound > best * (1.0 + BOUND_TOLERANCE) && pick.is_none_or(|(b, _, _)| bound > b)
-                {
-                    pick = Some((bound, j, left));
+                    ) {
+                        bound = bound.min(b);
+                    }
+                }
+                if bound > best * (1.0 + BOUND_TOLERANCE) {
+                    let rho = ExactEnvelope::torsion_ratio(&samples[j].prep);
+                    if pick.is_none_or(|(b, r, _)| bound > b || (bound == b && rho > r)) {
+                        pick = Some((bound, rho, j));
+                    }
                 }
             }
-            let Some((_, j, left)) = pick else {
+            let Some((_, _, j)) = pick else {
                 return Ok(best);
             };
-            let warm = samples[left].warm();
+            let near = (0..=n)
+                .filter(|&i| samples[i].req.is_some())
+                .min_by_key(|&i| i.abs_diff(j));
+            let warm = near.map_or(self.warm, |i| samples[i].warm());
             self.finish(k, &mut samples[j], warm)?;
-            best = best.max(exact(&samples[j]).unwrap_or(0.0));
+            let s = &samples[j];
+            self.envelope
+                .add(&s.prep, s.req.as_ref().expect("finished"));
+            self.warm = s.warm();
+            best = best.max(exact(s).unwrap_or(0.0));
         }
     }
 

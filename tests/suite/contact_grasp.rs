@@ -298,3 +298,57 @@ fn prepared_requirement_is_the_requirement_and_its_bound_holds() {
         Error::PadsNotOpposed { .. }
     ));
 }
+
+#[test]
+fn exact_envelope_bounds_the_squeeze_from_finished_requirements() {
+    use padgrip::contact::grasp::ExactEnvelope;
+    let (input, s) = setup(&["--mass", "0.3", "--com-offset", "0.01,0.005,0.02"]);
+    let rot = |x: f64, y: f64, z: f64| nalgebra::UnitQuaternion::from_euler_angles(x, y, z);
+    let path: Vec<_> = (0..12)
+        .map(|i| {
+            let t = i as f64 / 11.0;
+            turned(
+                &input,
+                rot(0.3 * t, -0.1 * t * t, 0.8 * t - 0.2),
+                Vector3::new(0.01 * t, -0.004 * t, 0.006 * t * t),
+            )
+        })
+        .collect();
+    let prep: Vec<_> = path.iter().map(|i| grasp::prepare(i, &s).unwrap()).collect();
+    let fin: Vec<_> = prep
+        .iter()
+        .map(|p| p.finish(&s, [None, None]).unwrap())
+        .collect();
+    let mut env = ExactEnvelope::new();
+    assert!(env.is_empty() && env.squeeze_bound(&prep[0]).is_none());
+    // Finish every third; every requirement whose torsion ratio is within
+    // the points' range is bounded, from above, and tightly at the points.
+    for i in (0..path.len()).step_by(3) {
+        env.add(&prep[i], &fin[i]);
+    }
+    assert!(env.len() >= 2);
+    let mut bounded = 0;
+    for (i, (p, f)) in prep.iter().zip(&fin).enumerate() {
+        if let Some(b) = env.squeeze_bound(p) {
+            bounded += 1;
+            assert!(b >= f.squeeze.exact * (1.0 - 1e-12), "{i}: {b} < {}", f.squeeze.exact);
+            if i % 3 == 0 {
+                assert!((b - f.squeeze.exact).abs() <= 1e-12 * f.squeeze.exact, "{i}");
+            }
+        }
+    }
+    assert!(bounded > path.len() / 3, "{bounded}");
+    // A pure force: Φ(0) = 1/μ is a point from the start, so a grasp with no
+    // torsion is bounded by the first added requirement alone, exactly.
+    let (flat, s0) = setup(&["--mass", "0.2"]);
+    let pf = grasp::prepare(&flat, &s0).unwrap();
+    let ff = pf.finish(&s0, [None, None]).unwrap();
+    let mut e0 = ExactEnvelope::new();
+    e0.add(&pf, &ff);
+    let b = e0.squeeze_bound(&pf).unwrap();
+    assert!((b - ff.squeeze.exact).abs() <= 1e-12 * ff.squeeze.exact);
+    // Another μ: no bound.
+    let mut s1 = s0;
+    s1.mu = 0.5;
+    assert!(e0.squeeze_bound(&grasp::prepare(&flat, &s1).unwrap()).is_none());
+}
