@@ -519,7 +519,7 @@ impl ExactEnvelope {
                 return None;
             }
             let f = p.wrench.fx.hypot(p.wrench.fy);
-            if !(f > 0.0) {
+            if f.is_nan() || f <= 0.0 {
                 return None;
             }
             let rho = p.wrench.tau.abs() / f;

@@ -314,7 +314,10 @@ fn exact_envelope_bounds_the_squeeze_from_finished_requirements() {
             )
         })
         .collect();
-    let prep: Vec<_> = path.iter().map(|i| grasp::prepare(i, &s).unwrap()).collect();
+    let prep: Vec<_> = path
+        .iter()
+        .map(|i| grasp::prepare(i, &s).unwrap())
+        .collect();
     let fin: Vec<_> = prep
         .iter()
         .map(|p| p.finish(&s, [None, None]).unwrap())
@@ -331,9 +334,16 @@ fn exact_envelope_bounds_the_squeeze_from_finished_requirements() {
     for (i, (p, f)) in prep.iter().zip(&fin).enumerate() {
         if let Some(b) = env.squeeze_bound(p) {
             bounded += 1;
-            assert!(b >= f.squeeze.exact * (1.0 - 1e-12), "{i}: {b} < {}", f.squeeze.exact);
+            assert!(
+                b >= f.squeeze.exact * (1.0 - 1e-12),
+                "{i}: {b} < {}",
+                f.squeeze.exact
+            );
             if i % 3 == 0 {
-                assert!((b - f.squeeze.exact).abs() <= 1e-12 * f.squeeze.exact, "{i}");
+                assert!(
+                    (b - f.squeeze.exact).abs() <= 1e-12 * f.squeeze.exact,
+                    "{i}"
+                );
             }
         }
     }
@@ -350,5 +360,8 @@ fn exact_envelope_bounds_the_squeeze_from_finished_requirements() {
     // Another μ: no bound.
     let mut s1 = s0;
     s1.mu = 0.5;
-    assert!(e0.squeeze_bound(&grasp::prepare(&flat, &s1).unwrap()).is_none());
+    assert!(
+        e0.squeeze_bound(&grasp::prepare(&flat, &s1).unwrap())
+            .is_none()
+    );
 }
