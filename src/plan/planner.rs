@@ -829,12 +829,11 @@ impl<'a> SegmentChecker<'a> {
     /// Segment k, from configuration `a` to `b`.
     ///
     /// The geometric checks and the closed-form (paper) force run at every
-    /// sample. The exact minima run at the segment's ends (its start is the
-    /// last segment's end) and then only at the samples whose bound
-    /// ([`Prepared::squeeze_exact_bound`] from the nearest finished samples
-    /// on either side) exceeds the largest exact squeeze found by more than
-    /// `BOUND_TOLERANCE`: the segment's maximum is the one from minimising
-    /// at every sample, or below it by at most that tolerance.
+    /// sample. The exact minima run only at the samples whose upper bound
+    /// (see [`SegmentChecker::exact_maximum`]) exceeds the segment's largest
+    /// exact squeeze found by more than `BOUND_TOLERANCE`: the segment's
+    /// maximum is the one from minimising at every sample, or below it by
+    /// at most that tolerance.
     fn check(&mut self, k: usize, a: &[f64], b: &[f64]) -> Result<file::Segment, Error> {
         let steps = self.task.force.steps.max(1);
         let mut min_d = f64::INFINITY;
