@@ -1,6 +1,7 @@
 //! The planner: direct-collocation trajectory optimisation of the two arms
 //! holding a box, solved by trust-region SQP on Clarabel.
 
+mod banded;
 pub mod collocation;
 pub mod diff;
 pub mod file;

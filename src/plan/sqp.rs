@@ -25,6 +25,8 @@
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 
+use super::banded::{self, Envelope};
+
 /// Sparse rows (constraint values with their gradients), each named by a
 /// tag of the problem's own type `T` ([`Problem::Tag`]): the SQP only
 /// carries the names back in its [`Outcome`].
@@ -771,24 +773,34 @@ fn shift_linearisation<T: Copy>(
 
 /// The QP with the linearised equalities only (no bounds, inequalities or
 /// cones): min ½pᵀHp + gᵀp s.t. h + Jp = 0, i.e. one Newton step, solved
-/// directly from its KKT system [H Jᵀ; J 0][p; λ] = [−g; −h] by a sparse
-/// LDLᵀ (Clarabel's QDLDL, with a small static regularisation removed again
-/// by iterative refinement). The factorisation is kept: the second-order
-/// correction solves the same matrix with another right-hand side.
+/// directly from its KKT system [H Jᵀ; J 0][p; λ] = [−g; −h] by an LDLᵀ in
+/// the banded elimination order (with a small static regularisation
+/// removed again by iterative refinement): the envelope factorisation of
+/// [`banded`](super::banded), or Clarabel's sparse QDLDL when the envelope
+/// would be much larger than the matrix (an order that is not banded). The
+/// factorisation is kept: the second-order correction solves the same
+/// matrix with another right-hand side.
 struct Kkt {
-    ldl: clarabel::qdldl::QDLDLFactorisation<f64>,
+    factor: KktFactor,
     /// Upper-triangle triplets of K without the regularisation.
     ki: Vec<usize>,
     kj: Vec<usize>,
     kv: Vec<f64>,
     n: usize,
-    /// The sparsity pattern of the factored (regularised) K, CSC.
-    colptr: Vec<usize>,
-    rowval: Vec<usize>,
+}
+
+enum KktFactor {
+    Envelope(Envelope),
+    Sparse(Box<clarabel::qdldl::QDLDLFactorisation<f64>>),
 }
 
 /// Static regularisation of the KKT system's lower-right block.
 const KKT_DELTA: f64 = 1e-9;
+
+/// The envelope factorisation is used while its envelope holds at most this
+/// many entries per entry of K's upper triangle (the peer problem's banded
+/// systems: ~3; a dense matrix: ~1).
+const ENVELOPE_PER_ENTRY: usize = 16;
 
 impl Kkt {
     /// Factor K for the Hessian `hess` and the equalities of `con`.
@@ -796,37 +808,46 @@ impl Kkt {
         Self::factor(hess, n, con, None)
     }
 
-    /// [`Kkt::new`], reusing `previous`'s symbolic factorisation (ordering,
-    /// elimination tree, the factor's pattern) when K has the same pattern
-    /// and elimination order: the SQP's Newton systems keep theirs between
-    /// iterations. The numerical factorisation is the same computation
-    /// either way, so the factors are identical to the last bit.
+    /// [`Kkt::new`], reusing `previous`'s storage (the SQP keeps the last
+    /// linearisation's system): no reallocation when the size repeats.
     fn factor<T>(
         hess: &[(usize, usize, f64)],
         n: usize,
         con: &Constraints<T>,
         previous: Option<Kkt>,
     ) -> Option<Self> {
-        use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettings};
-        let m = con.eq.len();
-        let dim = n + m;
-        let (ki, kj, mut kv) = kkt_triplets(hess, n, con);
-        let k = csc_from_triplets(dim, &ki, &kj, &kv);
+        let (mut ki, mut kj, mut kv, envelope) = match previous {
+            Some(Kkt {
+                ki, kj, kv, factor, ..
+            }) => (
+                ki,
+                kj,
+                kv,
+                match factor {
+                    KktFactor::Envelope(e) => e,
+                    KktFactor::Sparse(_) => Envelope::default(),
+                },
+            ),
+            None => (Vec::new(), Vec::new(), Vec::new(), Envelope::default()),
+        };
+        kkt_triplets(hess, n, con, &mut ki, &mut kj, &mut kv);
+        let dim = n + con.eq.len();
         let perm = banded_order(n, con);
-        let ldl = match previous {
-            Some(mut p) if p.colptr == k.colptr && p.rowval == k.rowval && p.ldl.perm == perm => {
-                let all: Vec<usize> = (0..k.nzval.len()).collect();
-                p.ldl.update_values(&all, &k.nzval);
-                p.ldl.refactor().ok()?;
-                p.ldl
-            }
-            _ => {
+        let mut envelope = envelope;
+        let entries = ki.iter().zip(&kj).zip(&kv).map(|((&r, &c), &v)| (r, c, v));
+        let factor = match envelope.factor(&perm, |i| i < n, entries, ENVELOPE_PER_ENTRY * ki.len())
+        {
+            Ok(()) => KktFactor::Envelope(envelope),
+            Err(banded::Failure::Pivot) => return None,
+            Err(banded::Failure::Wide) => {
+                use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettings};
+                let k = csc_from_triplets(dim, &ki, &kj, &kv);
                 let settings = QDLDLSettings {
                     Dsigns: Some((0..dim).map(|i| if i < n { 1 } else { -1 }).collect()),
                     perm: Some(perm),
                     ..QDLDLSettings::default()
                 };
-                QDLDLFactorisation::new(&k, Some(settings)).ok()?
+                KktFactor::Sparse(Box::new(QDLDLFactorisation::new(&k, Some(settings)).ok()?))
             }
         };
         // The refinement residual uses K without the regularisation.
@@ -836,14 +857,20 @@ impl Kkt {
             }
         }
         Some(Self {
-            ldl,
+            factor,
             ki,
             kj,
             kv,
             n,
-            colptr: k.colptr,
-            rowval: k.rowval,
         })
+    }
+
+    /// x ← K̃⁻¹ x with the factored (regularised) K̃.
+    fn ldl_solve(&mut self, x: &mut [f64]) {
+        match &mut self.factor {
+            KktFactor::Envelope(e) => e.solve(x),
+            KktFactor::Sparse(ldl) => ldl.solve(x),
+        }
     }
 
     /// K x into `out`, from the upper triangle.
@@ -864,7 +891,7 @@ impl Kkt {
         rhs.extend(h.iter().map(|h| -h));
         let dim = rhs.len();
         let mut x = rhs.clone();
-        self.ldl.solve(&mut x);
+        self.ldl_solve(&mut x);
         let mut kx = vec![0.0; dim];
         let scale = rhs.iter().fold(1.0f64, |a, b| a.max(b.abs()));
         for _ in 0..5 {
@@ -874,7 +901,7 @@ impl Kkt {
             if err <= 1e-13 * scale {
                 break;
             }
-            self.ldl.solve(&mut r);
+            self.ldl_solve(&mut r);
             for (xi, ri) in x.iter_mut().zip(&r) {
                 *xi += ri;
             }
@@ -901,20 +928,24 @@ fn solve_equality_qp<T>(
     Kkt::new(hess, grad.len(), con)?.solve(grad, &con.eq.value)
 }
 
-/// Upper-triangle triplets of the regularised K: H (+0 on its diagonal so
-/// every diagonal entry exists), Jᵀ above the −δI block.
+/// Upper-triangle triplets of the regularised K into (ki, kj, kv): H (+0 on
+/// its diagonal so every diagonal entry exists), Jᵀ above the −δI block.
 fn kkt_triplets<T>(
     hess: &[(usize, usize, f64)],
     n: usize,
     con: &Constraints<T>,
-) -> (Vec<usize>, Vec<usize>, Vec<f64>) {
+    ki: &mut Vec<usize>,
+    kj: &mut Vec<usize>,
+    kv: &mut Vec<f64>,
+) {
     let m = con.eq.len();
     let cap = hess.len() + n + 2 * m + con.eq.col.len();
-    let (mut ki, mut kj, mut kv) = (
-        Vec::with_capacity(cap),
-        Vec::with_capacity(cap),
-        Vec::with_capacity(cap),
-    );
+    for v in [&mut *ki, &mut *kj] {
+        v.clear();
+        v.reserve(cap);
+    }
+    kv.clear();
+    kv.reserve(cap);
     for &(r, c, v) in hess {
         ki.push(r);
         kj.push(c);
@@ -935,7 +966,6 @@ fn kkt_triplets<T>(
         kj.push(n + i);
         kv.push(-KKT_DELTA);
     }
-    (ki, kj, kv)
 }
 
 /// Banded elimination order of K instead of AMD: each row right after the
@@ -1073,8 +1103,8 @@ struct State<T> {
     hi_x: Vec<f64>,
     /// The last accepted step was an equality-only Newton step.
     last_newton: bool,
-    /// The last linearisation's Newton KKT factorisation, whose symbolic
-    /// part the next one reuses when the pattern is the same.
+    /// The last linearisation's Newton KKT factorisation, whose storage
+    /// the next one reuses.
     reuse: Option<Kkt>,
 }
 
@@ -1877,5 +1907,138 @@ mod tests {
             .unwrap();
         assert_eq!(worst.0, "impossible");
         assert!((worst.1 - 1.0).abs() < 1e-6);
+    }
+
+    /// The peer problem's Newton KKT systems (the first multiplier
+    /// estimate's, with the cost Hessian alone, and those with the exact
+    /// curvature along the SQP's path, ending at the optimum): the envelope
+    /// factorisation's solution against Clarabel's QDLDL on the same
+    /// regularised matrix, same banded order, and both refined solutions'
+    /// residuals on K itself.
+    #[test]
+    fn envelope_kkt_solves_match_qdldl_on_the_peer_problem() {
+        use crate::plan::collocation::{Collocation, Grasp, Mode, Setup};
+        use crate::robot::Robot;
+        use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettings};
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let robot = Robot::load(&root.join("tasks/bench/peer_nao.yaml")).unwrap();
+        let q_init = [
+            1.087419, 0.187506, -1.490980, -1.172975, -0.203603, 1.087681, -0.185713, 1.491916,
+            1.173664, 0.201593,
+        ];
+        let q_goal = [
+            1.108213, -0.195569, -1.637736, -1.245161, 0.206569, 0.879530, -0.631967, 0.948424,
+            0.898343, 0.855849,
+        ];
+        let mut grasp = Grasp::at(&robot, &q_init);
+        grasp.relative_translation = nalgebra::Vector3::new(0.0, 0.10, 0.0);
+        grasp.normal_left = nalgebra::Vector3::new(0.0, -1.0, 0.0);
+        grasp.normal_right = nalgebra::Vector3::new(0.0, 1.0, 0.0);
+        let setup = Setup {
+            nodes: 12,
+            q_init: q_init.to_vec(),
+            q_goal: q_goal.to_vec(),
+            weight_q: vec![1.0; 10],
+            weight_u: vec![100.0; 10],
+            rest_smoothing: false,
+            mode: Mode::Normal,
+            grasp,
+            max_tilt: 0.3,
+            tilt_weight: 0.0,
+            collision_margin: None,
+            collision_activation: 0.03,
+            pad_targets: None,
+            box_centre: None,
+            midpoints: false,
+        };
+        let mut p = Collocation::new(&robot, setup);
+        let n = p.dim();
+        let cost_hess = p.hessian();
+        let mut x = p.interpolation();
+        let mut multipliers: Option<Vec<f64>> = None;
+        let mut previous = None;
+        let mut systems = 0;
+        for _ in 0..8 {
+            let mut con = Constraints::default();
+            p.constraints(&x, true, &mut con);
+            let mut grad = vec![0.0; n];
+            p.gradient(&x, &mut grad);
+            let mut hess = cost_hess.clone();
+            if let Some(z) = &multipliers {
+                let mut m = Multipliers::zeros(&con);
+                m.eq.copy_from_slice(z);
+                hess.extend(p.curvature(&x, &con, &m));
+            }
+            // The envelope factorisation, reusing the last one's storage.
+            let mut kkt = Kkt::factor(&hess, n, &con, previous.take()).expect("factored");
+            assert!(matches!(kkt.factor, KktFactor::Envelope(_)));
+            let (step, lambda) = kkt.solve(&grad, &con.eq.value).expect("solved");
+            // QDLDL on the same regularised matrix and order.
+            let (mut ki, mut kj, mut kv) = (Vec::new(), Vec::new(), Vec::new());
+            kkt_triplets(&hess, n, &con, &mut ki, &mut kj, &mut kv);
+            let dim = n + con.eq.len();
+            let k = csc_from_triplets(dim, &ki, &kj, &kv);
+            let settings = QDLDLSettings {
+                Dsigns: Some((0..dim).map(|i| if i < n { 1 } else { -1 }).collect()),
+                perm: Some(banded_order(n, &con)),
+                ..QDLDLSettings::default()
+            };
+            let mut ldl = QDLDLFactorisation::new(&k, Some(settings)).unwrap();
+            let mut rhs: Vec<f64> = grad.iter().map(|g| -g).collect();
+            rhs.extend(con.eq.value.iter().map(|h| -h));
+            let mut want = rhs.clone();
+            ldl.solve(&mut want);
+            let mut got = rhs.clone();
+            kkt.ldl_solve(&mut got);
+            let scale = want.iter().fold(1.0f64, |a, v| a.max(v.abs()));
+            for (g, w) in got.iter().zip(&want) {
+                assert!((g - w).abs() <= 1e-9 * scale, "{g} vs {w}");
+            }
+            // The refined solution's residual on K (unregularised).
+            let mut full = step.clone();
+            full.extend_from_slice(&lambda);
+            let mut kx = vec![0.0; dim];
+            kkt.apply(&full, &mut kx);
+            let rscale = rhs.iter().fold(1.0f64, |a, v| a.max(v.abs()));
+            let err = rhs
+                .iter()
+                .zip(&kx)
+                .fold(0.0f64, |a, (r, k)| a.max((r - k).abs()));
+            assert!(err <= 1e-12 * rscale, "residual {err}");
+            systems += 1;
+            x = plus(&x, &step, 1.0);
+            multipliers = Some(lambda);
+            previous = Some(kkt);
+            if step.iter().fold(0.0f64, |a, v| a.max(v.abs())) < 1e-12 {
+                break;
+            }
+        }
+        assert!(systems >= 4, "{systems} systems");
+    }
+
+    /// An arrow Hessian (variable 0 coupled to all others) has an envelope
+    /// of the whole triangle: the KKT system falls back to QDLDL and still
+    /// solves the Newton step.
+    #[test]
+    fn a_wide_envelope_falls_back_to_qdldl() {
+        let n = 200;
+        let mut hess: Vec<(usize, usize, f64)> = (0..n).map(|j| (j, j, 4.0)).collect();
+        hess.extend((1..n).map(|j| (0, j, 0.01)));
+        let mut con = Constraints::<&'static str>::default();
+        con.eq.push(0.5, "sum", (0..n).map(|j| (j, 1.0)));
+        let grad: Vec<f64> = (0..n).map(|j| (j as f64 * 0.1).sin()).collect();
+        let mut kkt = Kkt::new(&hess, n, &con).unwrap();
+        assert!(matches!(kkt.factor, KktFactor::Sparse(_)));
+        let (p, lambda) = kkt.solve(&grad, &con.eq.value).unwrap();
+        // Stationarity H p + g + Jᵀλ = 0 and the linearised row h + J p = 0.
+        let mut hp = grad.clone();
+        for &(r, c, v) in &hess {
+            hp[r] += v * p[c];
+            if r != c {
+                hp[c] += v * p[r];
+            }
+        }
+        assert!(hp.iter().all(|v| (v + lambda[0]).abs() < 1e-10));
+        assert!((0.5 + p.iter().sum::<f64>()).abs() < 1e-10);
     }
 }
