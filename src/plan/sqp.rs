@@ -890,27 +890,45 @@ impl Kkt {
         let mut rhs: Vec<f64> = grad.iter().map(|g| -g).collect();
         rhs.extend(h.iter().map(|h| -h));
         let dim = rhs.len();
+        let scale = rhs.iter().fold(1.0f64, |a, b| a.max(b.abs()));
         let mut x = rhs.clone();
         self.ldl_solve(&mut x);
+        // Iterative refinement against K without the regularisation: up to
+        // five rounds, until the residual is at round-off (1e-13 of the
+        // right-hand side) or stops shrinking (halving at least), keeping
+        // the better point; each round's residual is the next round's
+        // right-hand side and the convergence test, one K product per round.
         let mut kx = vec![0.0; dim];
-        let scale = rhs.iter().fold(1.0f64, |a, b| a.max(b.abs()));
+        let mut r = vec![0.0; dim];
+        let mut trial = vec![0.0; dim];
+        let mut residual = |kkt: &Self, x: &[f64], r: &mut [f64]| {
+            kkt.apply(x, &mut kx);
+            let mut err = 0.0f64;
+            for ((ri, a), b) in r.iter_mut().zip(&rhs).zip(&kx) {
+                *ri = a - b;
+                err = err.max(ri.abs());
+            }
+            err
+        };
+        let mut err = residual(self, &x, &mut r);
         for _ in 0..5 {
-            self.apply(&x, &mut kx);
-            let mut r: Vec<f64> = rhs.iter().zip(&kx).map(|(a, b)| a - b).collect();
-            let err = r.iter().fold(0.0f64, |a, b| a.max(b.abs()));
-            if err <= 1e-13 * scale {
+            if err.is_nan() || err <= 1e-13 * scale {
                 break;
             }
             self.ldl_solve(&mut r);
-            for (xi, ri) in x.iter_mut().zip(&r) {
-                *xi += ri;
+            for ((t, xi), ri) in trial.iter_mut().zip(&x).zip(&r) {
+                *t = xi + ri;
+            }
+            let next = residual(self, &trial, &mut r);
+            let shrank = next <= 0.5 * err;
+            if next < err {
+                std::mem::swap(&mut x, &mut trial);
+                err = next;
+            }
+            if !shrank {
+                break;
             }
         }
-        self.apply(&x, &mut kx);
-        let err = rhs
-            .iter()
-            .zip(&kx)
-            .fold(0.0f64, |a, (r, k)| a.max((r - k).abs()));
         if !x.iter().all(|v| v.is_finite()) || err > 1e-9 * scale {
             return None;
         }
