@@ -69,18 +69,34 @@ impl Envelope {
     where
         I: Iterator<Item = (usize, usize, f64)> + Clone,
     {
-        let dim = perm.len();
+        self.order(perm);
+        let stored = self.envelope(entries.clone());
+        if stored > max_stored {
+            return Err(Failure::Wide);
+        }
+        self.assemble(entries, stored);
+        self.eliminate(signs)
+    }
+
+    /// The elimination order and its inverse.
+    fn order(&mut self, perm: &[usize]) {
         self.perm.clear();
         self.perm.extend_from_slice(perm);
         self.iperm.clear();
-        self.iperm.resize(dim, 0);
+        self.iperm.resize(perm.len(), 0);
         for (i, &p) in perm.iter().enumerate() {
             self.iperm[p] = i;
         }
-        // The envelope.
+    }
+
+    /// The envelope of the entries in the elimination order: each row's
+    /// first column (`first`) and its storage offsets (`start`); returns the
+    /// number of stored (strictly lower) entries.
+    fn envelope(&mut self, entries: impl Iterator<Item = (usize, usize, f64)>) -> usize {
+        let dim = self.perm.len();
         self.first.clear();
         self.first.extend(0..dim);
-        for (r, c, _) in entries.clone() {
+        for (r, c, _) in entries {
             let (a, b) = (self.iperm[r], self.iperm[c]);
             let (row, col) = if a > b { (a, b) } else { (b, a) };
             if col < self.first[row] {
@@ -95,15 +111,16 @@ impl Envelope {
             acc += i - f;
             self.start.push(acc);
         }
-        if acc > max_stored {
-            return Err(Failure::Wide);
-        }
-        // Assemble A into it: the strictly lower part into l, the diagonal
-        // into d.
+        acc
+    }
+
+    /// Assemble A into the envelope: the strictly lower part into `l`
+    /// (`stored` entries), the diagonal into `d`.
+    fn assemble(&mut self, entries: impl Iterator<Item = (usize, usize, f64)>, stored: usize) {
         self.l.clear();
-        self.l.resize(acc, 0.0);
+        self.l.resize(stored, 0.0);
         self.d.clear();
-        self.d.resize(dim, 0.0);
+        self.d.resize(self.perm.len(), 0.0);
         for (r, c, v) in entries {
             let (a, b) = (self.iperm[r], self.iperm[c]);
             if a == b {
@@ -113,6 +130,12 @@ impl Envelope {
                 self.l[self.start[row] + (col - self.first[row])] += v;
             }
         }
+    }
+
+    /// The row-by-row LDLᵀ elimination in place, with the pivots
+    /// regularised to their signs.
+    fn eliminate(&mut self, signs: impl Fn(usize) -> bool) -> Result<(), Failure> {
+        let dim = self.perm.len();
         self.dinv.clear();
         self.dinv.resize(dim, 0.0);
         for i in 0..dim {

@@ -1001,13 +1001,27 @@ pub fn contact_linearisation(
     m: usize,
 ) -> (ContactBlock, ContactBlock) {
     let nc = NB + m;
-    let nx = skew(n);
     let jv = |c: usize| Vector3::new(jp[(0, c)], jp[(1, c)], jp[(2, c)]);
     let jw = |c: usize| Vector3::new(jp[(3, c)], jp[(4, c)], jp[(5, c)]);
-    // Stiffness: V = [ℓ₀ T; G T], ℓ₀ T = [n, e_b × n, −nᵀ J_v], G T = [0,
-    // [n]×, −[n]× J_ω].
+    let k = stiffness_block(stiffness, n, e_b, &jv, &jw, m, nc);
+    let d = damping_block(damping, n, e_b, &jv, &jw, m, nc);
+    (k, d)
+}
+
+/// The stiffness block `−Vᵀ R V`: V = [ℓ₀ T; G T], ℓ₀ T = [n, e_b × n,
+/// −nᵀ J_v], G T = [0, [n]×, −[n]× J_ω] (see [`contact_linearisation`]).
+fn stiffness_block(
+    stiffness: &PointMoments,
+    n: &Vector3<f64>,
+    e_b: &Vector3<f64>,
+    jv: &impl Fn(usize) -> Vector3<f64>,
+    jw: &impl Fn(usize) -> Vector3<f64>,
+    m: usize,
+    nc: usize,
+) -> ContactBlock {
     let mut k = ContactBlock::zeros();
     if stiffness.m0 > 0.0 {
+        let nx = skew(n);
         let mut v = SMatrix::<f64, 4, MAX_CONTACT_COLUMNS>::zeros();
         let c1 = e_b.cross(n);
         for q in 0..3 {
@@ -1045,9 +1059,23 @@ pub fn contact_linearisation(
         );
         symmetric_product(&v, &(r * v), nc, &mut k);
     }
-    // Damping: W = [H₀ T; Y T], H₀ T = [−I, [e_b]×, J_v], Y T = [0, I, −J_ω].
+    k
+}
+
+/// The damping block `−Wᵀ S W`: W = [H₀ T; Y T], H₀ T = [−I, [e_b]×, J_v],
+/// Y T = [0, I, −J_ω] (see [`contact_linearisation`]).
+fn damping_block(
+    damping: &PointMoments,
+    n: &Vector3<f64>,
+    e_b: &Vector3<f64>,
+    jv: &impl Fn(usize) -> Vector3<f64>,
+    jw: &impl Fn(usize) -> Vector3<f64>,
+    m: usize,
+    nc: usize,
+) -> ContactBlock {
     let mut d = ContactBlock::zeros();
     if damping.m0 > 0.0 {
+        let nx = skew(n);
         let mut w = SMatrix::<f64, 6, MAX_CONTACT_COLUMNS>::zeros();
         let eb = skew(e_b);
         for r in 0..3 {
@@ -1076,7 +1104,7 @@ pub fn contact_linearisation(
         sm.fixed_view_mut::<3, 3>(3, 3).copy_from(&qm);
         symmetric_product(&w, &(sm * w), nc, &mut d);
     }
-    (k, d)
+    d
 }
 
 /// `out = −Aᵀ B` on the leading `nc` × `nc` block for `B = S A`, `S`

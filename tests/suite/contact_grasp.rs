@@ -4,7 +4,7 @@ use clap::Parser;
 use nalgebra::{Vector2, Vector3};
 use padgrip::cli::{Cli, Command};
 use padgrip::contact::Error;
-use padgrip::contact::grasp::{self, GraspInput, GraspSettings};
+use padgrip::contact::grasp::{self, GraspInput, GraspRequirement, GraspSettings};
 
 const G: f64 = 9.81;
 
@@ -235,14 +235,7 @@ fn prepared_requirement_is_the_requirement_and_its_bound_holds() {
             Vector3::new(-0.01, 0.0, 0.01),
         ),
     ];
-    let prep: Vec<_> = path
-        .iter()
-        .map(|i| grasp::prepare(i, &s).unwrap())
-        .collect();
-    let fin: Vec<_> = prep
-        .iter()
-        .map(|p| p.finish(&s, [None, None]).unwrap())
-        .collect();
+    let (prep, fin) = prepared_and_finished(&path, &s);
     for (i, (p, f)) in path.iter().zip(&fin).enumerate() {
         // Same operations as requirement: the same numbers to the bit.
         assert_eq!(&grasp::requirement(p, &s).unwrap(), f, "grasp {i}");
@@ -314,14 +307,7 @@ fn exact_envelope_bounds_the_squeeze_from_finished_requirements() {
             )
         })
         .collect();
-    let prep: Vec<_> = path
-        .iter()
-        .map(|i| grasp::prepare(i, &s).unwrap())
-        .collect();
-    let fin: Vec<_> = prep
-        .iter()
-        .map(|p| p.finish(&s, [None, None]).unwrap())
-        .collect();
+    let (prep, fin) = prepared_and_finished(&path, &s);
     let mut env = ExactEnvelope::new();
     assert!(env.is_empty() && env.squeeze_bound(&prep[0]).is_none());
     // Finish every third; every requirement whose torsion ratio is within
@@ -364,4 +350,17 @@ fn exact_envelope_bounds_the_squeeze_from_finished_requirements() {
         e0.squeeze_bound(&grasp::prepare(&flat, &s1).unwrap())
             .is_none()
     );
+}
+
+/// Each input prepared, and each preparation finished cold.
+fn prepared_and_finished(
+    path: &[GraspInput],
+    s: &GraspSettings,
+) -> (Vec<grasp::Prepared>, Vec<GraspRequirement>) {
+    let prep: Vec<_> = path.iter().map(|i| grasp::prepare(i, s).unwrap()).collect();
+    let fin = prep
+        .iter()
+        .map(|p| p.finish(s, [None, None]).unwrap())
+        .collect();
+    (prep, fin)
 }
