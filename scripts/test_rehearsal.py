@@ -40,9 +40,10 @@ QP weights the pads' relative modes (issue 16), exp3's slip on the
 simulator (0.172 mm) comes mostly from one alignment engagement at ~4.0 s,
 when the right CoP crosses the aligner's 8 mm engage threshold by a few
 mm; on the real path ALMotion's cycle and the latency move that crossing
-and in 3 of 15 measured runs the engagement was smaller or absent (0.04,
-0.07, 0.085 mm; the other 12 0.09-0.17 mm), so a median of three fell
-below half the simulator's in about 10 % of CI runs. Less slip than the
+and in 5 of 18 measured runs the engagement was smaller or absent
+(0.038-0.085 mm; the other 13 0.09-0.17 mm), so a median of three falls
+below half the simulator's in about 20 % of CI runs (one of the two
+clean-clone runs it was measured in: 0.082 mm). Less slip than the
 simulator is not a fault of the path the test exists to catch.
 
 A real-time run on a shared machine can miss a 35 ms deadline for reasons
