@@ -311,6 +311,44 @@ pub struct ContactModel {
 /// `origin`, the pad frame's origin), the total normal load and its
 /// first moment `cop` (pad frame; the CoP is `cop / normal`), the cells'
 /// shares and the number of points in contact.
+/// The pad plane's axes e_x, e_y, the face normal n, and the penetration
+/// and in-face slip as affine functions of the pad-plane point p:
+/// δ(p) = d0 + g_x p_x + g_y p_y, vt(p) = vt0 + vtx p_x + vty p_y (their
+/// e_z components vt0z, vtxz, vtyz), and n·e_z.
+#[derive(Clone, Copy)]
+struct PadPlaneFields {
+    ex: Vector3<f64>,
+    ey: Vector3<f64>,
+    n: Vector3<f64>,
+    d0: f64,
+    gx: f64,
+    gy: f64,
+    vt0: Vector3<f64>,
+    vtx: Vector3<f64>,
+    vty: Vector3<f64>,
+    vt0z: f64,
+    vtxz: f64,
+    vtyz: f64,
+    nz: f64,
+}
+
+/// The contact interval [r_a, r_b] ⊂ [0, R] of a ray along which the
+/// penetration is δ(r) = d0 + slope·r (r_a = r_b = R: none).
+#[inline]
+fn ray_contact(d0: f64, slope: f64, radius: f64) -> (f64, f64) {
+    if d0 > 0.0 {
+        if slope < 0.0 {
+            (0.0, (-d0 / slope).min(radius))
+        } else {
+            (0.0, radius)
+        }
+    } else if slope > 0.0 {
+        ((-d0 / slope).min(radius), radius)
+    } else {
+        (radius, radius)
+    }
+}
+
 struct Resultant {
     force: Vector3<f64>,
     moment: Vector3<f64>,
@@ -361,11 +399,14 @@ impl ContactModel {
     /// Evaluate the contact, reusing `out`'s buffers (no allocation after
     /// the first call).
     ///
-    /// One function over 80 lines on purpose: this is the simulator's
-    /// hottest loop (every step, every mount iteration), and splitting it
-    /// into a per-evaluation field and a sums struct with the same
-    /// operations measured 4 % slower (`cargo bench --bench sim`,
-    /// `contact_flat` median 8.77 → 9.13 µs, back to back).
+    /// Still over 80 lines on purpose: the per-evaluation setup and the
+    /// point loop are the simulator's hottest code (every step, every mount
+    /// iteration), and splitting them into a per-evaluation field and a
+    /// sums struct with the same operations measured 4 % slower (`cargo
+    /// bench --bench sim`, `contact_flat` median 8.77 → 9.13 µs, back to
+    /// back). The ray's contact interval ([`ray_contact`]) and the closing
+    /// sums ([`ContactModel::resultant`]) are their own functions (valgrind:
+    /// 1.8642 M → 1.8649 M instructions per `scene_control_period`).
     pub fn evaluate_into(
         &self,
         pad_pose: &Isometry3<f64>,
@@ -392,14 +433,7 @@ impl ContactModel {
             self.params.friction,
             self.params.slip_velocity,
         );
-        let mut force = Vector3::zeros();
-        let mut moment = Vector3::zeros();
-        let mut cells = [0.0; 3];
-        let mut n_sum = 0.0;
-        let mut cop = Vector2::zeros();
         let mut active = 0;
-        let mut stiff = PointMoments::default();
-        let mut damp = PointMoments::default();
         let radius = self.radius;
         // Penetration is affine over the pad disk:
         // δ(p) = d0 − p_x (e_x·n) − p_y (e_y·n) = d0 + |g| r cos(θ − φ).
@@ -425,19 +459,20 @@ impl ContactModel {
         } else if gm * radius > -d0 {
             Some((-d0 / (gm * radius)).clamp(-1.0, 1.0).acos())
         } else {
+            // No ray reaches the face: no contact.
             out.points.clear();
-            out.stiffness_moments = stiff;
-            out.damping_moments = damp;
+            out.stiffness_moments = PointMoments::default();
+            out.damping_moments = PointMoments::default();
             Self::finish(
                 out,
                 &Resultant {
-                    force,
-                    moment,
+                    force: Vector3::zeros(),
+                    moment: Vector3::zeros(),
                     origin,
-                    normal: n_sum,
-                    cop,
-                    cells,
-                    active,
+                    normal: 0.0,
+                    cop: Vector2::zeros(),
+                    cells: [0.0; 3],
+                    active: 0,
                 },
             );
             return;
@@ -492,17 +527,7 @@ impl ContactModel {
             // Along the ray δ(r) = d0 + s r, s = |g| cos(θ − φ): contact
             // where that is positive, clipped to [0, R].
             let slope = gx * cs + gy * sn;
-            let (ra, rb) = if d0 > 0.0 {
-                if slope < 0.0 {
-                    (0.0, (-d0 / slope).min(radius))
-                } else {
-                    (0.0, radius)
-                }
-            } else if slope > 0.0 {
-                ((-d0 / slope).min(radius), radius)
-            } else {
-                (radius, radius)
-            };
+            let (ra, rb) = ray_contact(d0, slope, radius);
             let half = 0.5 * (rb - ra);
             if half <= 0.0 {
                 q += rings;
@@ -540,43 +565,78 @@ impl ContactModel {
                 q += 1;
             }
         }
-        // Sums over the points from the two moments, exact in exact
-        // arithmetic: with δ(p) = d0 + g_x p_x + g_y p_y, the normal force
-        // Σ k dA δ (1, p_x, p_y); with vt(p) = vt0 + vtx p_x + vty p_y, the
-        // friction Σ c vt (1, p_x, p_y); the load is −n·e_z k dA δ + c vt·e_z.
+        let fields = PadPlaneFields {
+            ex,
+            ey,
+            n,
+            d0,
+            gx,
+            gy,
+            vt0,
+            vtx,
+            vty,
+            vt0z,
+            vtxz,
+            vtyz,
+            nz,
+        };
+        let resultant = self.resultant(&st, &sd, &fields, origin, active);
+        out.stiffness_moments = st.world(&ex, &ey);
+        out.damping_moments = sd.world(&ex, &ey);
+        Self::finish(out, &resultant);
+    }
+
+    /// The resultant from the loop's two moment sums, exact in exact
+    /// arithmetic: with δ(p) = d0 + g_x p_x + g_y p_y, the normal force
+    /// Σ k dA δ (1, p_x, p_y); with vt(p) = vt0 + vtx p_x + vty p_y, the
+    /// friction Σ c vt (1, p_x, p_y); the load is −n·e_z k dA δ + c vt·e_z.
+    #[inline]
+    fn resultant(
+        &self,
+        st: &Moments2,
+        sd: &Moments2,
+        f: &PadPlaneFields,
+        origin: Vector3<f64>,
+        active: usize,
+    ) -> Resultant {
+        let PadPlaneFields {
+            ex,
+            ey,
+            n,
+            d0,
+            gx,
+            gy,
+            vt0,
+            vtx,
+            vty,
+            vt0z,
+            vtxz,
+            vtyz,
+            nz,
+        } = *f;
         let sp = d0 * st.m0 + gx * st.x + gy * st.y;
         let spx = d0 * st.x + gx * st.xx + gy * st.xy;
         let spy = d0 * st.y + gx * st.xy + gy * st.yy;
         let sv = vt0 * sd.m0 + vtx * sd.x + vty * sd.y;
         let svx = vt0 * sd.x + vtx * sd.xx + vty * sd.xy;
         let svy = vt0 * sd.y + vtx * sd.xy + vty * sd.yy;
-        n_sum = -nz * sp + (vt0z * sd.m0 + vtxz * sd.x + vtyz * sd.y);
-        cop = Vector2::new(
+        let normal = -nz * sp + (vt0z * sd.m0 + vtxz * sd.x + vtyz * sd.y);
+        let cop = Vector2::new(
             -nz * spx + (vt0z * sd.x + vtxz * sd.xx + vtyz * sd.xy),
             -nz * spy + (vt0z * sd.y + vtxz * sd.xy + vtyz * sd.yy),
         );
-        force = -n * sp + sv;
-        moment = ex.cross(&(-n * spx + svx)) + ey.cross(&(-n * spy + svy));
         // Rigid-plate statics is linear in the load's position: the cells'
         // shares of all the loads are those of their resultant.
-        let b = self.statics_inv * Vector3::new(n_sum, cop.x, cop.y);
-        cells = [b[0], b[1], b[2]];
-        stiff = st.world(&ex, &ey);
-        damp = sd.world(&ex, &ey);
-        out.stiffness_moments = stiff;
-        out.damping_moments = damp;
-        Self::finish(
-            out,
-            &Resultant {
-                force,
-                moment,
-                origin,
-                normal: n_sum,
-                cop,
-                cells,
-                active,
-            },
-        );
+        let b = self.statics_inv * Vector3::new(normal, cop.x, cop.y);
+        Resultant {
+            force: -n * sp + sv,
+            moment: ex.cross(&(-n * spx + svx)) + ey.cross(&(-n * spy + svy)),
+            origin,
+            normal,
+            cop,
+            cells: [b[0], b[1], b[2]],
+            active,
+        }
     }
 
     /// Write one evaluation's resultant into `out` (both exits of

@@ -1000,111 +1000,120 @@ pub fn contact_linearisation(
     jp: &SMatrix<f64, 6, 10>,
     m: usize,
 ) -> (ContactBlock, ContactBlock) {
-    let nc = NB + m;
-    let jv = |c: usize| Vector3::new(jp[(0, c)], jp[(1, c)], jp[(2, c)]);
-    let jw = |c: usize| Vector3::new(jp[(3, c)], jp[(4, c)], jp[(5, c)]);
-    let k = stiffness_block(stiffness, n, e_b, &jv, &jw, m, nc);
-    let d = damping_block(damping, n, e_b, &jv, &jw, m, nc);
-    (k, d)
+    let frame = ContactFrame { n, e_b, jp, m };
+    (
+        frame.stiffness_block(stiffness),
+        frame.damping_block(damping),
+    )
 }
 
-/// The stiffness block `−Vᵀ R V`: V = [ℓ₀ T; G T], ℓ₀ T = [n, e_b × n,
-/// −nᵀ J_v], G T = [0, [n]×, −[n]× J_ω] (see [`contact_linearisation`]).
-fn stiffness_block(
-    stiffness: &PointMoments,
-    n: &Vector3<f64>,
-    e_b: &Vector3<f64>,
-    jv: &impl Fn(usize) -> Vector3<f64>,
-    jw: &impl Fn(usize) -> Vector3<f64>,
+/// What both blocks of [`contact_linearisation`] are built on: the face
+/// normal, the pad origin's offset from the box CoM and the pad Jacobian's
+/// first `m` columns.
+struct ContactFrame<'a> {
+    n: &'a Vector3<f64>,
+    e_b: &'a Vector3<f64>,
+    jp: &'a SMatrix<f64, 6, 10>,
     m: usize,
-    nc: usize,
-) -> ContactBlock {
-    let mut k = ContactBlock::zeros();
-    if stiffness.m0 > 0.0 {
-        let nx = skew(n);
-        let mut v = SMatrix::<f64, 4, MAX_CONTACT_COLUMNS>::zeros();
-        let c1 = e_b.cross(n);
-        for q in 0..3 {
-            v[(0, q)] = n[q];
-            v[(0, 3 + q)] = c1[q];
-            for r in 0..3 {
-                v[(1 + r, 3 + q)] = nx[(r, q)];
-            }
-        }
-        for c in 0..m {
-            v[(0, NB + c)] = -n.dot(&jv(c));
-            let g = -n.cross(&jw(c));
-            for r in 0..3 {
-                v[(1 + r, NB + c)] = g[r];
-            }
-        }
-        let (m0, m1, m2) = (stiffness.m0, stiffness.m1, stiffness.m2);
-        let r = nalgebra::Matrix4::new(
-            m0,
-            m1[0],
-            m1[1],
-            m1[2],
-            m1[0],
-            m2[(0, 0)],
-            m2[(0, 1)],
-            m2[(0, 2)],
-            m1[1],
-            m2[(1, 0)],
-            m2[(1, 1)],
-            m2[(1, 2)],
-            m1[2],
-            m2[(2, 0)],
-            m2[(2, 1)],
-            m2[(2, 2)],
-        );
-        symmetric_product(&v, &(r * v), nc, &mut k);
+}
+
+impl ContactFrame<'_> {
+    /// The pad Jacobian's linear part, column c.
+    fn jv(&self, c: usize) -> Vector3<f64> {
+        Vector3::new(self.jp[(0, c)], self.jp[(1, c)], self.jp[(2, c)])
     }
-    k
-}
 
-/// The damping block `−Wᵀ S W`: W = [H₀ T; Y T], H₀ T = [−I, [e_b]×, J_v],
-/// Y T = [0, I, −J_ω] (see [`contact_linearisation`]).
-fn damping_block(
-    damping: &PointMoments,
-    n: &Vector3<f64>,
-    e_b: &Vector3<f64>,
-    jv: &impl Fn(usize) -> Vector3<f64>,
-    jw: &impl Fn(usize) -> Vector3<f64>,
-    m: usize,
-    nc: usize,
-) -> ContactBlock {
-    let mut d = ContactBlock::zeros();
-    if damping.m0 > 0.0 {
-        let nx = skew(n);
-        let mut w = SMatrix::<f64, 6, MAX_CONTACT_COLUMNS>::zeros();
-        let eb = skew(e_b);
-        for r in 0..3 {
-            w[(r, r)] = -1.0;
-            w[(3 + r, 3 + r)] = 1.0;
+    /// The pad Jacobian's angular part, column c.
+    fn jw(&self, c: usize) -> Vector3<f64> {
+        Vector3::new(self.jp[(3, c)], self.jp[(4, c)], self.jp[(5, c)])
+    }
+
+    /// The stiffness block `−Vᵀ R V`: V = [ℓ₀ T; G T], ℓ₀ T = [n, e_b × n,
+    /// −nᵀ J_v], G T = [0, [n]×, −[n]× J_ω] (see [`contact_linearisation`]).
+    fn stiffness_block(&self, stiffness: &PointMoments) -> ContactBlock {
+        let (n, e_b, m, nc) = (self.n, self.e_b, self.m, NB + self.m);
+        let (jv, jw) = (|c| self.jv(c), |c| self.jw(c));
+        let mut k = ContactBlock::zeros();
+        if stiffness.m0 > 0.0 {
+            let nx = skew(n);
+            let mut v = SMatrix::<f64, 4, MAX_CONTACT_COLUMNS>::zeros();
+            let c1 = e_b.cross(n);
             for q in 0..3 {
-                w[(r, 3 + q)] = eb[(r, q)];
+                v[(0, q)] = n[q];
+                v[(0, 3 + q)] = c1[q];
+                for r in 0..3 {
+                    v[(1 + r, 3 + q)] = nx[(r, q)];
+                }
             }
-        }
-        for c in 0..m {
-            let (a, b) = (jv(c), jw(c));
-            for r in 0..3 {
-                w[(r, NB + c)] = a[r];
-                w[(3 + r, NB + c)] = -b[r];
+            for c in 0..m {
+                v[(0, NB + c)] = -n.dot(&jv(c));
+                let g = -n.cross(&jw(c));
+                for r in 0..3 {
+                    v[(1 + r, NB + c)] = g[r];
+                }
             }
+            let (m0, m1, m2) = (stiffness.m0, stiffness.m1, stiffness.m2);
+            let r = nalgebra::Matrix4::new(
+                m0,
+                m1[0],
+                m1[1],
+                m1[2],
+                m1[0],
+                m2[(0, 0)],
+                m2[(0, 1)],
+                m2[(0, 2)],
+                m1[1],
+                m2[(1, 0)],
+                m2[(1, 1)],
+                m2[(1, 2)],
+                m1[2],
+                m2[(2, 0)],
+                m2[(2, 1)],
+                m2[(2, 2)],
+            );
+            symmetric_product(&v, &(r * v), nc, &mut k);
         }
-        let pt = Matrix3::identity() - n * n.transpose();
-        let m2 = damping.m2;
-        let ptm1 = pt * skew(&damping.m1);
-        let qm = Matrix3::identity() * m2.trace() - m2 - nx * m2 * nx.transpose();
-        let mut sm = nalgebra::Matrix6::<f64>::zeros();
-        sm.fixed_view_mut::<3, 3>(0, 0)
-            .copy_from(&(pt * damping.m0));
-        sm.fixed_view_mut::<3, 3>(0, 3).copy_from(&ptm1);
-        sm.fixed_view_mut::<3, 3>(3, 0).copy_from(&ptm1.transpose());
-        sm.fixed_view_mut::<3, 3>(3, 3).copy_from(&qm);
-        symmetric_product(&w, &(sm * w), nc, &mut d);
+        k
     }
-    d
+
+    /// The damping block `−Wᵀ S W`: W = [H₀ T; Y T], H₀ T = [−I, [e_b]×,
+    /// J_v], Y T = [0, I, −J_ω] (see [`contact_linearisation`]).
+    fn damping_block(&self, damping: &PointMoments) -> ContactBlock {
+        let (n, e_b, m, nc) = (self.n, self.e_b, self.m, NB + self.m);
+        let (jv, jw) = (|c| self.jv(c), |c| self.jw(c));
+        let mut d = ContactBlock::zeros();
+        if damping.m0 > 0.0 {
+            let nx = skew(n);
+            let mut w = SMatrix::<f64, 6, MAX_CONTACT_COLUMNS>::zeros();
+            let eb = skew(e_b);
+            for r in 0..3 {
+                w[(r, r)] = -1.0;
+                w[(3 + r, 3 + r)] = 1.0;
+                for q in 0..3 {
+                    w[(r, 3 + q)] = eb[(r, q)];
+                }
+            }
+            for c in 0..m {
+                let (a, b) = (jv(c), jw(c));
+                for r in 0..3 {
+                    w[(r, NB + c)] = a[r];
+                    w[(3 + r, NB + c)] = -b[r];
+                }
+            }
+            let pt = Matrix3::identity() - n * n.transpose();
+            let m2 = damping.m2;
+            let ptm1 = pt * skew(&damping.m1);
+            let qm = Matrix3::identity() * m2.trace() - m2 - nx * m2 * nx.transpose();
+            let mut sm = nalgebra::Matrix6::<f64>::zeros();
+            sm.fixed_view_mut::<3, 3>(0, 0)
+                .copy_from(&(pt * damping.m0));
+            sm.fixed_view_mut::<3, 3>(0, 3).copy_from(&ptm1);
+            sm.fixed_view_mut::<3, 3>(3, 0).copy_from(&ptm1.transpose());
+            sm.fixed_view_mut::<3, 3>(3, 3).copy_from(&qm);
+            symmetric_product(&w, &(sm * w), nc, &mut d);
+        }
+        d
+    }
 }
 
 /// `out = −Aᵀ B` on the leading `nc` × `nc` block for `B = S A`, `S`
