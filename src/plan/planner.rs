@@ -179,9 +179,10 @@ fn solve_ik(
     setup: Setup,
     robot: &Robot,
     settings: &sqp::Settings,
+    x0: Option<&[f64]>,
 ) -> (Vec<f64>, sqp::Outcome<Tag>) {
     let mut p = Collocation::new(robot, setup);
-    let x0 = p.setup.q_init.clone();
+    let x0 = x0.map_or_else(|| p.setup.q_init.clone(), |x| x.to_vec());
     let out = sqp::solve(&mut p, &x0, settings, |_| {});
     (out.x.clone(), out)
 }
@@ -428,7 +429,7 @@ fn start_ik(
     grasp.normal_right = normals[1];
     let mut setup = ik_setup(task, robot, &robot.home, Mode::Grasp, grasp);
     setup.pad_targets = Some(pads);
-    let (q, out) = solve_ik(setup, robot, &task.solver);
+    let (q, out) = solve_ik(setup, robot, &task.solver, None);
     if out.status != Status::Converged || out.max_violation > IK_TOL {
         let (f, _, v) =
             worst(&out.violations).unwrap_or((Family::LeftPosition, 1, out.max_violation));
@@ -490,6 +491,8 @@ struct Planner<'a> {
     /// QP solves so far.
     iterations: usize,
     watch: Stopwatch,
+    /// The configurations solved so far: the start, then each leg's goal.
+    solved: Vec<Vec<f64>>,
 }
 
 impl<'a> Planner<'a> {
@@ -517,6 +520,7 @@ impl<'a> Planner<'a> {
             weights,
             iterations: 0,
             watch,
+            solved: vec![q_start.to_vec()],
         }
     }
 
@@ -565,6 +569,7 @@ impl<'a> Planner<'a> {
                 waypoints.len(),
                 self.task.nodes
             )));
+            self.solved.push(q_goal.clone());
             self.solve_leg(leg, waypoint, q_goal, &mut trajectory, progress)?;
         }
         Ok(trajectory)
@@ -640,8 +645,23 @@ impl<'a> Planner<'a> {
         Ok(q)
     }
 
+    /// Where a box centre's inverse kinematics starts: the solved
+    /// configuration (start or an earlier leg's goal, all on the mode's
+    /// constraint set) whose box centre is nearest `c`, the first of equals.
+    /// Its cost still pulls towards the previous goal, so the solution is
+    /// the same point; a leg back to an earlier box position starts on it
+    /// instead of a leg's length away (exp1's return leg: 7 → 2 Newton
+    /// steps, docs/planner.md).
+    fn ik_start(&self, c: &Vector3<f64>) -> Option<&[f64]> {
+        self.solved
+            .iter()
+            .map(|q| ((pad_midpoint(self.robot, q) - c).norm(), q))
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map(|(_, q)| q.as_slice())
+    }
+
     /// Rigid and normal modes: inverse kinematics of the box centre with
-    /// the mode's rows.
+    /// the mode's rows, from [`Self::ik_start`].
     fn box_centre_ik(
         &mut self,
         waypoint: &Waypoint,
@@ -650,7 +670,8 @@ impl<'a> Planner<'a> {
     ) -> Result<Vec<f64>, Error> {
         let mut setup = ik_setup(self.task, self.robot, q_prev, self.mode, self.grasp.clone());
         setup.box_centre = Some((*c, 1.0));
-        let (q, out) = solve_ik(setup, self.robot, &self.task.solver);
+        let x0 = self.ik_start(c).unwrap_or(q_prev).to_vec();
+        let (q, out) = solve_ik(setup, self.robot, &self.task.solver, Some(&x0));
         self.iterations += out.iterations;
         if out.status != Status::Converged || out.max_violation > IK_TOL {
             let (f, _, v) =

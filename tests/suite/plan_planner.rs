@@ -82,6 +82,31 @@ fn planning_is_deterministic() {
 }
 
 #[test]
+fn a_leg_back_to_an_earlier_box_position_starts_its_inverse_kinematics_there() {
+    // exp1 goes 4 cm sideways and back to the start's box centre. The return
+    // leg's inverse kinematics starts on the start configuration (on the
+    // rigid constraint set, box centre on target), not a leg's length away at
+    // the via point: 2 Newton steps where it took 7 from the via point. Its
+    // cost still pulls towards the via point's configuration, and the first
+    // leg's is unchanged (9: nothing solved is nearer its target than the
+    // start it already starts from).
+    let t = task::load(&root().join("tasks/exp1_horizontal.yaml")).unwrap();
+    let robot = Robot::load(&t.robot_path()).unwrap();
+    let p = planner::plan(&t, &robot, &Options { timings: true }, |_| {}).unwrap();
+    let run = p.run.as_ref().expect("--timings records the stages");
+    let qps = |stage: &str| {
+        run.stages
+            .iter()
+            .find(|s| s.stage == stage)
+            .and_then(|s| s.qps)
+            .unwrap_or_else(|| panic!("no stage {stage}"))
+    };
+    assert!(qps("leg 1: inverse kinematics") > 4, "{:?}", run.stages);
+    assert!(qps("leg 2: inverse kinematics") <= 2, "{:?}", run.stages);
+    assert!(p.solver.max_violation <= 1e-8);
+}
+
+#[test]
 fn experiment2_reference_steps_up_and_down_with_the_moment() {
     // The box pitches as it is lifted, its CoM lever arm about the pads grows
     // and shrinks again: the per-segment reference must rise above the
