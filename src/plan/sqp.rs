@@ -740,32 +740,28 @@ fn solve_qp(qp: &Qp, settings: &Settings) -> Result<(Vec<f64>, Vec<f64>), Solver
 }
 
 /// The linearisation at x with its values replaced by c(x + p) − J p (the
-/// second-order-correction model).
+/// second-order-correction model), family by family: a family whose rows
+/// at x + p are not the same rows (collision rows that came within their
+/// activation distance, a cone of another size) keeps its linearisation.
 fn shift_linearisation<T: Copy>(
     con: &Constraints<T>,
     trial: &Constraints<T>,
     p: &[f64],
 ) -> Constraints<T> {
-    let jp = |rows: &Rows<T>, i: usize| rows.entries(i).map(|(c, v)| v * p[c]).sum::<f64>();
-    let mut out = con.clone();
-    if trial.eq.len() != con.eq.len()
-        || trial.ineq.len() != con.ineq.len()
-        || trial.cones.len() != con.cones.len()
-    {
-        return out; // the active set changed: no correction
-    }
-    for i in 0..con.eq.len() {
-        out.eq.value[i] = trial.eq.value[i] - jp(&con.eq, i);
-    }
-    for i in 0..con.ineq.len() {
-        out.ineq.value[i] = trial.ineq.value[i] - jp(&con.ineq, i);
-    }
-    for (k, c) in con.cones.iter().enumerate() {
-        if trial.cones[k].rows.len() != c.rows.len() {
-            return con.clone();
+    let shift = |out: &mut Rows<T>, at: &Rows<T>| {
+        if at.len() == out.len() {
+            for i in 0..out.len() {
+                let jp: f64 = out.entries(i).map(|(c, v)| v * p[c]).sum();
+                out.value[i] = at.value[i] - jp;
+            }
         }
-        for i in 0..c.rows.len() {
-            out.cones[k].rows.value[i] = trial.cones[k].rows.value[i] - jp(&c.rows, i);
+    };
+    let mut out = con.clone();
+    shift(&mut out.eq, &trial.eq);
+    shift(&mut out.ineq, &trial.ineq);
+    if trial.cones.len() == con.cones.len() {
+        for (c, t) in out.cones.iter_mut().zip(&trial.cones) {
+            shift(&mut c.rows, &t.rows);
         }
     }
     out
@@ -1737,6 +1733,32 @@ fn run<T: Copy>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_correction_shifts_the_equalities_when_an_inequality_appears() {
+        // h(x) = x0² + x1 − 1 linearised at x = (1, 0): value 0, gradient
+        // (2, 1). The trial x + p, p = (0.5, −1), has h = 0.25 and one
+        // more inequality row (a collision pair inside its activation
+        // distance). The equality's correction model is h(x + p) − J p =
+        // 0.25 − (1 − 1) = 0.25 regardless; the inequality family, whose
+        // rows differ, keeps the linearisation's (none).
+        let mut con = Constraints::<&str>::default();
+        con.eq.push(0.0, "h", [(0, 2.0), (1, 1.0)]);
+        let mut trial = Constraints::<&str>::default();
+        trial.eq.push(0.25, "h", [(0, 3.0), (1, 1.0)]);
+        trial.ineq.push(-0.1, "g", [(0, 1.0)]);
+        let shifted = shift_linearisation(&con, &trial, &[0.5, -1.0]);
+        assert!(
+            (shifted.eq.value[0] - 0.25).abs() < 1e-15,
+            "{:?}",
+            shifted.eq.value
+        );
+        assert_eq!(shifted.ineq.len(), 0);
+        // The same rows at both points: every family is shifted.
+        con.ineq.push(-0.5, "g", [(0, 1.0)]);
+        let shifted = shift_linearisation(&con, &trial, &[0.5, -1.0]);
+        assert!((shifted.ineq.value[0] - (-0.1 - 0.5)).abs() < 1e-15);
+    }
 
     /// min (x-2)² + (y-1)² s.t. x² + y² = 1: the closest point of the unit
     /// circle to (2, 1) is (2, 1)/√5, cost (√5 − 1)².
