@@ -46,6 +46,11 @@ pub struct Options {
 
 const IK_TOL: f64 = 1e-8;
 
+/// A waypoint's box centre within this of an earlier solved one (m) is a
+/// return to it: its inverse kinematics starts there (see
+/// `Planner::ik_start`).
+const IK_REVISIT: f64 = 1e-3;
+
 /// Largest row violation accepted at a fixed end node (see `plan`).
 const END_NODE_TOL: f64 = 1e-5;
 
@@ -645,17 +650,21 @@ impl<'a> Planner<'a> {
         Ok(q)
     }
 
-    /// Where a box centre's inverse kinematics starts: the solved
-    /// configuration (start or an earlier leg's goal, all on the mode's
-    /// constraint set) whose box centre is nearest `c`, the first of equals.
-    /// Its cost still pulls towards the previous goal, so the solution is
-    /// the same point; a leg back to an earlier box position starts on it
-    /// instead of a leg's length away (exp1's return leg: 7 → 2 Newton
-    /// steps, docs/planner.md).
+    /// Where a box centre's inverse kinematics starts when not at the
+    /// previous goal: a solved configuration (start or an earlier leg's
+    /// goal, all on the mode's constraint set) whose box centre is within
+    /// [`IK_REVISIT`] of `c`, the nearest (the first of equals). A leg back
+    /// to an earlier box position then starts on a feasible point instead of
+    /// a leg's length away (exp1's return leg: 7 → 2 Newton steps,
+    /// docs/planner.md); its cost still pulls towards the previous goal.
+    /// Farther away the previous goal is the better start: the cost's
+    /// minimum is near it (a random task's return leg from a start 28 mm
+    /// off its goal took 41 steps against 5).
     fn ik_start(&self, c: &Vector3<f64>) -> Option<&[f64]> {
         self.solved
             .iter()
             .map(|q| ((pad_midpoint(self.robot, q) - c).norm(), q))
+            .filter(|(d, _)| *d <= IK_REVISIT)
             .min_by(|a, b| a.0.total_cmp(&b.0))
             .map(|(_, q)| q.as_slice())
     }
