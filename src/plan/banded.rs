@@ -50,6 +50,9 @@ pub(crate) enum Failure {
     Wide,
     /// A non-finite pivot.
     Pivot,
+    /// A pivot of a definite factorisation ([`Envelope::eliminate_definite`])
+    /// not above its threshold (or not finite).
+    NotDefinite,
 }
 
 impl Envelope {
@@ -135,7 +138,86 @@ impl Envelope {
     /// The row-by-row LDLᵀ elimination in place, with the pivots
     /// regularised to their signs.
     fn eliminate(&mut self, signs: impl Fn(usize) -> bool) -> Result<(), Failure> {
-        let dim = self.perm.len();
+        let perm = std::mem::take(&mut self.perm);
+        let out = self.eliminate_with(|i, _, mut di| {
+            let positive = signs(perm[i]);
+            let signed = if positive { di } else { -di };
+            if signed < REG_EPS {
+                di = if positive { REG_DELTA } else { -REG_DELTA };
+            }
+            if di == 0.0 || !di.is_finite() {
+                return Err(Failure::Pivot);
+            }
+            Ok(di)
+        });
+        self.perm = perm;
+        out
+    }
+
+    /// Start the factorisation of a symmetric matrix in its natural order
+    /// (no permutation) whose row i holds its first nonzero at column
+    /// `first[i]` (≤ i): all entries zero, to be filled with
+    /// [`Envelope::add`] and factored by [`Envelope::eliminate_definite`].
+    /// Returns the number of stored (strictly lower) entries. Reuses
+    /// `self`'s storage.
+    pub(crate) fn reset_natural(&mut self, first: &[usize]) -> usize {
+        let dim = first.len();
+        self.perm.clear();
+        self.perm.extend(0..dim);
+        self.iperm.clear();
+        self.iperm.extend(0..dim);
+        self.first.clear();
+        self.first.extend_from_slice(first);
+        self.start.clear();
+        self.start.reserve(dim + 1);
+        let mut acc = 0usize;
+        self.start.push(0);
+        for (i, &f) in first.iter().enumerate() {
+            debug_assert!(f <= i);
+            acc += i - f;
+            self.start.push(acc);
+        }
+        self.l.clear();
+        self.l.resize(acc, 0.0);
+        self.d.clear();
+        self.d.resize(dim, 0.0);
+        acc
+    }
+
+    /// Add v to entry (i, j), j ≤ i, inside the envelope of
+    /// [`Envelope::reset_natural`] (before the elimination).
+    #[inline]
+    pub(crate) fn add(&mut self, i: usize, j: usize, v: f64) {
+        debug_assert!(j <= i && j >= self.first[i]);
+        if i == j {
+            self.d[i] += v;
+        } else {
+            self.l[self.start[i] + (j - self.first[i])] += v;
+        }
+    }
+
+    /// The LDLᵀ elimination of a matrix that should be positive definite:
+    /// fails ([`Failure::NotDefinite`]) on a pivot not above `min_ratio`
+    /// times its row's diagonal entry (or not finite), where
+    /// [`Envelope::factor`]'s quasi-definite pivots would be regularised.
+    pub(crate) fn eliminate_definite(&mut self, min_ratio: f64) -> Result<(), Failure> {
+        self.eliminate_with(|_, aii, di| {
+            if di > min_ratio * aii && di.is_finite() {
+                Ok(di)
+            } else {
+                Err(Failure::NotDefinite)
+            }
+        })
+    }
+
+    /// The row-by-row LDLᵀ elimination in place; `pivot(i, aᵢᵢ, dᵢ)` takes
+    /// row i's diagonal entry and computed pivot and returns the pivot to
+    /// keep (or the failure).
+    fn eliminate_with(
+        &mut self,
+        pivot: impl Fn(usize, f64, f64) -> Result<f64, Failure>,
+    ) -> Result<(), Failure> {
+        let dim = self.d.len();
         self.dinv.clear();
         self.dinv.resize(dim, 0.0);
         for i in 0..dim {
@@ -158,20 +240,14 @@ impl Envelope {
                     dot(head, &lj[f - fj..])
                 };
             }
-            let mut di = self.d[i];
+            let aii = self.d[i];
+            let mut di = aii;
             for (y, &dinv) in row.iter_mut().zip(&self.dinv[f..i]) {
                 let lij = *y * dinv;
                 di -= *y * lij;
                 *y = lij;
             }
-            let positive = signs(self.perm[i]);
-            let signed = if positive { di } else { -di };
-            if signed < REG_EPS {
-                di = if positive { REG_DELTA } else { -REG_DELTA };
-            }
-            if di == 0.0 || !di.is_finite() {
-                return Err(Failure::Pivot);
-            }
+            let di = pivot(i, aii, di)?;
             self.d[i] = di;
             self.dinv[i] = 1.0 / di;
         }

@@ -6,6 +6,7 @@ pub mod collocation;
 pub mod diff;
 pub mod file;
 pub mod mcap;
+pub mod nullspace;
 pub mod planner;
 pub mod sqp;
 pub mod twist;

@@ -26,6 +26,7 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 
 use super::banded::{self, Envelope};
+use super::nullspace::{Fallback, NullSpace};
 
 /// Sparse rows (constraint values with their gradients), each named by a
 /// tag of the problem's own type `T` ([`Problem::Tag`]): the SQP only
@@ -773,29 +774,48 @@ fn shift_linearisation<T: Copy>(
 
 /// The QP with the linearised equalities only (no bounds, inequalities or
 /// cones): min ½pᵀHp + gᵀp s.t. h + Jp = 0, i.e. one Newton step, solved
-/// directly from its KKT system [H Jᵀ; J 0][p; λ] = [−g; −h] by an LDLᵀ in
-/// the banded elimination order (with a small static regularisation
-/// removed again by iterative refinement): the envelope factorisation of
+/// directly from its KKT system [H Jᵀ; J 0][p; λ] = [−g; −h]. When every
+/// equality row touches one block of consecutive variables (the
+/// collocation's rows: one node each) by the null-space method of
+/// [`nullspace`](super::nullspace), exactly and block by block; otherwise
+/// (or when that method refuses the blocks, see
+/// [`Fallback`](super::nullspace::Fallback)) by an LDLᵀ in the banded
+/// elimination order (with a small static regularisation removed again by
+/// iterative refinement): the envelope factorisation of
 /// [`banded`](super::banded), or Clarabel's sparse QDLDL when the envelope
 /// would be much larger than the matrix (an order that is not banded). The
 /// factorisation is kept: the second-order correction solves the same
 /// matrix with another right-hand side.
 struct Kkt {
-    factor: KktFactor,
-    /// Upper-triangle triplets of K without the regularisation.
+    path: KktPath,
+    /// Why the null-space path was not taken (when it was tried).
+    fallback: Option<Fallback>,
+    null: NullSpace,
+    envelope: Envelope,
+    sparse: Option<Box<clarabel::qdldl::QDLDLFactorisation<f64>>>,
+    /// Upper-triangle triplets of K without the regularisation (the LDLᵀ
+    /// paths).
     ki: Vec<usize>,
     kj: Vec<usize>,
     kv: Vec<f64>,
     n: usize,
+    m: usize,
 }
 
-enum KktFactor {
-    Envelope(Envelope),
-    Sparse(Box<clarabel::qdldl::QDLDLFactorisation<f64>>),
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum KktPath {
+    NullSpace,
+    Envelope,
+    Sparse,
 }
 
 /// Static regularisation of the KKT system's lower-right block.
 const KKT_DELTA: f64 = 1e-9;
+
+/// A null-space solve is kept when its residual is at most this fraction of
+/// the right-hand side (else the LDLᵀ path, with its refinement, solves
+/// the system): a hundred times the largest measured.
+const NULL_SPACE_RESIDUAL: f64 = 1e-11;
 
 /// The envelope factorisation is used while its envelope holds at most this
 /// many entries per entry of K's upper triangle (the peer problem's banded
@@ -816,64 +836,93 @@ impl Kkt {
         con: &Constraints<T>,
         previous: Option<Kkt>,
     ) -> Option<Self> {
-        let (mut ki, mut kj, mut kv, envelope) = match previous {
-            Some(Kkt {
-                ki, kj, kv, factor, ..
-            }) => (
-                ki,
-                kj,
-                kv,
-                match factor {
-                    KktFactor::Envelope(e) => e,
-                    KktFactor::Sparse(_) => Envelope::default(),
-                },
-            ),
-            None => (Vec::new(), Vec::new(), Vec::new(), Envelope::default()),
-        };
-        kkt_triplets(hess, n, con, &mut ki, &mut kj, &mut kv);
+        Self::factor_with(hess, n, con, previous, true)
+    }
+
+    /// [`Kkt::factor`], trying the null-space method first when
+    /// `null_space`.
+    fn factor_with<T>(
+        hess: &[(usize, usize, f64)],
+        n: usize,
+        con: &Constraints<T>,
+        previous: Option<Kkt>,
+        null_space: bool,
+    ) -> Option<Self> {
+        let mut kkt = previous.unwrap_or_else(|| Kkt {
+            path: KktPath::NullSpace,
+            fallback: None,
+            null: NullSpace::default(),
+            envelope: Envelope::default(),
+            sparse: None,
+            ki: Vec::new(),
+            kj: Vec::new(),
+            kv: Vec::new(),
+            n,
+            m: 0,
+        });
+        kkt.n = n;
+        kkt.m = con.eq.len();
+        kkt.fallback = None;
+        kkt.sparse = None;
+        if null_space {
+            match kkt.null.factor(hess, n, &con.eq) {
+                Ok(()) => {
+                    kkt.path = KktPath::NullSpace;
+                    return Some(kkt);
+                }
+                Err(why) => kkt.fallback = Some(why),
+            }
+        }
+        kkt.factor_ldl(hess, con)?;
+        Some(kkt)
+    }
+
+    /// The LDLᵀ of the regularised K in the banded order (envelope, or
+    /// QDLDL when the envelope is too wide); None on a non-finite pivot.
+    fn factor_ldl<T>(&mut self, hess: &[(usize, usize, f64)], con: &Constraints<T>) -> Option<()> {
+        let n = self.n;
+        kkt_triplets(hess, n, con, &mut self.ki, &mut self.kj, &mut self.kv);
         let dim = n + con.eq.len();
         let perm = banded_order(n, con);
-        let mut envelope = envelope;
-        let entries = ki.iter().zip(&kj).zip(&kv).map(|((&r, &c), &v)| (r, c, v));
-        let factor = match envelope.factor(&perm, |i| i < n, entries, ENVELOPE_PER_ENTRY * ki.len())
+        let (ki, kj, kv) = (&self.ki, &self.kj, &self.kv);
+        let entries = ki.iter().zip(kj).zip(kv).map(|((&r, &c), &v)| (r, c, v));
+        match self
+            .envelope
+            .factor(&perm, |i| i < n, entries, ENVELOPE_PER_ENTRY * ki.len())
         {
-            Ok(()) => KktFactor::Envelope(envelope),
-            Err(banded::Failure::Pivot) => return None,
+            Ok(()) => self.path = KktPath::Envelope,
             Err(banded::Failure::Wide) => {
                 use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettings};
-                let k = csc_from_triplets(dim, &ki, &kj, &kv);
+                let k = csc_from_triplets(dim, ki, kj, kv);
                 let settings = QDLDLSettings {
                     Dsigns: Some((0..dim).map(|i| if i < n { 1 } else { -1 }).collect()),
                     perm: Some(perm),
                     ..QDLDLSettings::default()
                 };
-                KktFactor::Sparse(Box::new(QDLDLFactorisation::new(&k, Some(settings)).ok()?))
+                self.sparse = Some(Box::new(QDLDLFactorisation::new(&k, Some(settings)).ok()?));
+                self.path = KktPath::Sparse;
             }
-        };
+            Err(banded::Failure::Pivot | banded::Failure::NotDefinite) => return None,
+        }
         // The refinement residual uses K without the regularisation.
-        for ((r, c), v) in ki.iter().zip(&kj).zip(kv.iter_mut()) {
+        for ((r, c), v) in self.ki.iter().zip(&self.kj).zip(self.kv.iter_mut()) {
             if r == c && *r >= n {
                 *v = 0.0;
             }
         }
-        Some(Self {
-            factor,
-            ki,
-            kj,
-            kv,
-            n,
-        })
+        Some(())
     }
 
-    /// x ← K̃⁻¹ x with the factored (regularised) K̃.
+    /// x ← K̃⁻¹ x with the factored (regularised) K̃ (the LDLᵀ paths).
     fn ldl_solve(&mut self, x: &mut [f64]) {
-        match &mut self.factor {
-            KktFactor::Envelope(e) => e.solve(x),
-            KktFactor::Sparse(ldl) => ldl.solve(x),
+        match self.path {
+            KktPath::Envelope => self.envelope.solve(x),
+            KktPath::Sparse => self.sparse.as_mut().expect("factored").solve(x),
+            KktPath::NullSpace => unreachable!("no LDLᵀ on the null-space path"),
         }
     }
 
-    /// K x into `out`, from the upper triangle.
+    /// K x into `out`, from the upper triangle (the LDLᵀ paths).
     fn apply(&self, x: &[f64], out: &mut [f64]) {
         out.fill(0.0);
         for ((&r, &c), &v) in self.ki.iter().zip(&self.kj).zip(&self.kv) {
@@ -889,22 +938,73 @@ impl Kkt {
     fn solve(&mut self, grad: &[f64], h: &[f64]) -> Option<(Vec<f64>, Vec<f64>)> {
         let mut rhs: Vec<f64> = grad.iter().map(|g| -g).collect();
         rhs.extend(h.iter().map(|h| -h));
-        let dim = rhs.len();
         let scale = rhs.iter().fold(1.0f64, |a, b| a.max(b.abs()));
-        let mut x = rhs.clone();
+        let (mut x, err) = match self.path {
+            KktPath::NullSpace => self.solve_null_space(&rhs, scale),
+            KktPath::Envelope | KktPath::Sparse => self.refine_ldl(&rhs, scale),
+        };
+        if !x.iter().all(|v| v.is_finite()) || err > 1e-9 * scale {
+            return None;
+        }
+        let lambda = x.split_off(self.n);
+        Some((x, lambda))
+    }
+
+    /// [`Kkt::solve`]; when the null-space solve misses the residual test,
+    /// K is factored again by the LDLᵀ (from the same `hess` and `con` as
+    /// the factorisation) and solved by it.
+    fn solve_or_refactor<T>(
+        &mut self,
+        hess: &[(usize, usize, f64)],
+        con: &Constraints<T>,
+        grad: &[f64],
+        h: &[f64],
+    ) -> Option<(Vec<f64>, Vec<f64>)> {
+        let solved = self.solve(grad, h);
+        if solved.is_some() || self.path != KktPath::NullSpace {
+            return solved;
+        }
+        self.factor_ldl(hess, con)?;
+        self.solve(grad, h)
+    }
+
+    /// The null-space solve of K x = rhs and its residual's largest entry
+    /// (which the solve returns). No iterative refinement: the solve is
+    /// exact, and its residual is at the round-off of evaluating K's
+    /// residual itself (on the peer problem and the bundled tasks at most
+    /// 2.2e-13 of the right-hand side; a refinement round did not lower
+    /// it). A residual above [`NULL_SPACE_RESIDUAL`] sends the system to
+    /// the LDLᵀ path ([`Kkt::solve_or_refactor`]).
+    fn solve_null_space(&mut self, rhs: &[f64], scale: f64) -> (Vec<f64>, f64) {
+        let (n, dim) = (self.n, rhs.len());
+        let mut x = vec![0.0; dim];
+        let mut r = vec![0.0; dim];
+        let (top, bottom) = rhs.split_at(n);
+        let (p, l) = x.split_at_mut(n);
+        let err = self.null.solve(top, bottom, p, l, &mut r);
+        if err.is_nan() || err > NULL_SPACE_RESIDUAL * scale {
+            return (x, f64::INFINITY);
+        }
+        (x, err)
+    }
+
+    /// The LDLᵀ solve of the regularised K̃ with iterative refinement
+    /// against K without the regularisation: up to five rounds, until the
+    /// residual is at round-off (1e-13 of the right-hand side) or stops
+    /// shrinking (halving at least), keeping the better point; each round's
+    /// residual is the next round's right-hand side and the convergence
+    /// test, one K product per round.
+    fn refine_ldl(&mut self, rhs: &[f64], scale: f64) -> (Vec<f64>, f64) {
+        let dim = rhs.len();
+        let mut x = rhs.to_vec();
         self.ldl_solve(&mut x);
-        // Iterative refinement against K without the regularisation: up to
-        // five rounds, until the residual is at round-off (1e-13 of the
-        // right-hand side) or stops shrinking (halving at least), keeping
-        // the better point; each round's residual is the next round's
-        // right-hand side and the convergence test, one K product per round.
         let mut kx = vec![0.0; dim];
         let mut r = vec![0.0; dim];
         let mut trial = vec![0.0; dim];
         let mut residual = |kkt: &Self, x: &[f64], r: &mut [f64]| {
             kkt.apply(x, &mut kx);
             let mut err = 0.0f64;
-            for ((ri, a), b) in r.iter_mut().zip(&rhs).zip(&kx) {
+            for ((ri, a), b) in r.iter_mut().zip(rhs).zip(&kx) {
                 *ri = a - b;
                 err = err.max(ri.abs());
             }
@@ -929,11 +1029,7 @@ impl Kkt {
                 break;
             }
         }
-        if !x.iter().all(|v| v.is_finite()) || err > 1e-9 * scale {
-            return None;
-        }
-        let lambda = x.split_off(self.n);
-        Some((x, lambda))
+        (x, err)
     }
 }
 
@@ -943,7 +1039,7 @@ fn solve_equality_qp<T>(
     grad: &[f64],
     con: &Constraints<T>,
 ) -> Option<(Vec<f64>, Vec<f64>)> {
-    Kkt::new(hess, grad.len(), con)?.solve(grad, &con.eq.value)
+    Kkt::new(hess, grad.len(), con)?.solve_or_refactor(hess, con, grad, &con.eq.value)
 }
 
 /// Upper-triangle triplets of the regularised K into (ki, kj, kv): H (+0 on
@@ -1299,9 +1395,9 @@ impl<T: Copy> State<T> {
         } else {
             None
         };
-        let newton = kkt
-            .as_mut()
-            .and_then(|k| k.solve(&self.grad, &self.con.eq.value));
+        let newton = kkt.as_mut().and_then(|k| {
+            k.solve_or_refactor(&self.hess, &self.con, &self.grad, &self.con.eq.value)
+        });
         Linearisation {
             newton,
             kkt,
@@ -1400,7 +1496,12 @@ impl<T: Copy> State<T> {
         settings: &Settings,
     ) -> Option<Trial<T>> {
         let shifted = shift_linearisation(&self.con, trial, p);
-        let (pc, _) = lin.kkt.as_mut()?.solve(&self.grad, &shifted.eq.value)?;
+        let (pc, _) = lin.kkt.as_mut()?.solve_or_refactor(
+            &self.hess,
+            &self.con,
+            &self.grad,
+            &shifted.eq.value,
+        )?;
         let (lo, hi) = self.step_bounds(f64::INFINITY);
         if !step_respects_inequalities(&shifted, &pc, &lo, &hi) {
             return None;
@@ -1988,8 +2089,9 @@ mod tests {
                 hess.extend(p.curvature(&x, &con, &m));
             }
             // The envelope factorisation, reusing the last one's storage.
-            let mut kkt = Kkt::factor(&hess, n, &con, previous.take()).expect("factored");
-            assert!(matches!(kkt.factor, KktFactor::Envelope(_)));
+            let mut kkt =
+                Kkt::factor_with(&hess, n, &con, previous.take(), false).expect("factored");
+            assert_eq!(kkt.path, KktPath::Envelope);
             let (step, lambda) = kkt.solve(&grad, &con.eq.value).expect("solved");
             // QDLDL on the same regularised matrix and order.
             let (mut ki, mut kj, mut kv) = (Vec::new(), Vec::new(), Vec::new());
@@ -2046,7 +2148,9 @@ mod tests {
         con.eq.push(0.5, "sum", (0..n).map(|j| (j, 1.0)));
         let grad: Vec<f64> = (0..n).map(|j| (j as f64 * 0.1).sin()).collect();
         let mut kkt = Kkt::new(&hess, n, &con).unwrap();
-        assert!(matches!(kkt.factor, KktFactor::Sparse(_)));
+        // One block of all 200 variables: too wide for the null space.
+        assert_eq!(kkt.fallback, Some(Fallback::WideBlock));
+        assert_eq!(kkt.path, KktPath::Sparse);
         let (p, lambda) = kkt.solve(&grad, &con.eq.value).unwrap();
         // Stationarity H p + g + Jᵀλ = 0 and the linearised row h + J p = 0.
         let mut hp = grad.clone();
@@ -2058,5 +2162,161 @@ mod tests {
         }
         assert!(hp.iter().all(|v| (v + lambda[0]).abs() < 1e-10));
         assert!((0.5 + p.iter().sum::<f64>()).abs() < 1e-10);
+    }
+
+    /// The peer problem's Newton systems along the SQP's path (as in
+    /// `envelope_kkt_solves_match_qdldl_on_the_peer_problem`), each also
+    /// with the second-order correction's right-hand side h(x + p) − J p:
+    /// the null-space path (taken, storage reused) against the envelope
+    /// path on the same system, 1e-9 of the largest entry.
+    #[test]
+    fn null_space_kkt_solves_match_the_envelope_path_on_the_peer_problem() {
+        use crate::plan::collocation::{Collocation, Grasp, Mode, Setup};
+        use crate::robot::Robot;
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let robot = Robot::load(&root.join("tasks/bench/peer_nao.yaml")).unwrap();
+        let q_init = [
+            1.087419, 0.187506, -1.490980, -1.172975, -0.203603, 1.087681, -0.185713, 1.491916,
+            1.173664, 0.201593,
+        ];
+        let q_goal = [
+            1.108213, -0.195569, -1.637736, -1.245161, 0.206569, 0.879530, -0.631967, 0.948424,
+            0.898343, 0.855849,
+        ];
+        let mut grasp = Grasp::at(&robot, &q_init);
+        grasp.relative_translation = nalgebra::Vector3::new(0.0, 0.10, 0.0);
+        grasp.normal_left = nalgebra::Vector3::new(0.0, -1.0, 0.0);
+        grasp.normal_right = nalgebra::Vector3::new(0.0, 1.0, 0.0);
+        let setup = Setup {
+            nodes: 16,
+            q_init: q_init.to_vec(),
+            q_goal: q_goal.to_vec(),
+            weight_q: vec![1.0; 10],
+            weight_u: vec![100.0; 10],
+            rest_smoothing: false,
+            mode: Mode::Normal,
+            grasp,
+            max_tilt: 0.3,
+            tilt_weight: 0.0,
+            collision_margin: None,
+            collision_activation: 0.03,
+            pad_targets: None,
+            box_centre: None,
+            midpoints: false,
+        };
+        let mut p = Collocation::new(&robot, setup);
+        let n = p.dim();
+        let cost_hess = p.hessian();
+        let mut x = p.interpolation();
+        let mut multipliers: Option<Vec<f64>> = None;
+        let mut previous = None;
+        let close = |a: &[f64], b: &[f64]| {
+            let scale = b.iter().fold(1.0f64, |s, v| s.max(v.abs()));
+            a.iter().zip(b).all(|(x, y)| (x - y).abs() <= 1e-9 * scale)
+        };
+        let mut systems = 0;
+        for _ in 0..8 {
+            let mut con = Constraints::default();
+            p.constraints(&x, true, &mut con);
+            let mut grad = vec![0.0; n];
+            p.gradient(&x, &mut grad);
+            let mut hess = cost_hess.clone();
+            if let Some(z) = &multipliers {
+                let mut m = Multipliers::zeros(&con);
+                m.eq.copy_from_slice(z);
+                hess.extend(p.curvature(&x, &con, &m));
+            }
+            let mut kkt = Kkt::factor(&hess, n, &con, previous.take()).expect("factored");
+            assert_eq!((kkt.path, kkt.fallback), (KktPath::NullSpace, None));
+            let mut ldl = Kkt::factor_with(&hess, n, &con, None, false).expect("factored");
+            let (step, lambda) = kkt
+                .solve_or_refactor(&hess, &con, &grad, &con.eq.value)
+                .expect("solved");
+            let (want_step, want_lambda) = ldl.solve(&grad, &con.eq.value).expect("solved");
+            assert!(close(&step, &want_step) && close(&lambda, &want_lambda));
+            // The second-order correction on the same factorisations.
+            let mut trial = Constraints::default();
+            p.constraints(&plus(&x, &step, 1.0), false, &mut trial);
+            let shifted = shift_linearisation(&con, &trial, &step);
+            let (pc, lc) = kkt
+                .solve_or_refactor(&hess, &con, &grad, &shifted.eq.value)
+                .expect("solved");
+            let (want_pc, want_lc) = ldl.solve(&grad, &shifted.eq.value).expect("solved");
+            assert!(close(&pc, &want_pc) && close(&lc, &want_lc));
+            assert_eq!(kkt.path, KktPath::NullSpace);
+            systems += 1;
+            x = plus(&x, &step, 1.0);
+            multipliers = Some(lambda);
+            previous = Some(kkt);
+            if step.iter().fold(0.0f64, |a, v| a.max(v.abs())) < 1e-12 {
+                break;
+            }
+        }
+        assert!(systems >= 4, "{systems} systems");
+    }
+
+    /// Two copies of one row (a consistent, rank-deficient block): the
+    /// null-space path refuses it, the envelope LDLᵀ (regularised, refined)
+    /// solves it: stationarity and the rows to 1e-9.
+    #[test]
+    fn a_rank_deficient_block_falls_back_to_the_envelope() {
+        let n = 6;
+        let hess: Vec<(usize, usize, f64)> = (0..n)
+            .map(|j| (j, j, 2.0 + j as f64))
+            .chain((0..n - 1).map(|j| (j, j + 1, 0.5)))
+            .collect();
+        let mut con = Constraints::<&'static str>::default();
+        con.eq.push(0.3, "a", [(1, 1.0), (2, -2.0)]);
+        con.eq.push(0.3, "a again", [(1, 1.0), (2, -2.0)]);
+        con.eq.push(-0.1, "b", [(4, 1.0), (5, 1.0)]);
+        let grad: Vec<f64> = (0..n).map(|j| (j as f64).cos()).collect();
+        let mut kkt = Kkt::new(&hess, n, &con).unwrap();
+        assert_eq!(kkt.fallback, Some(Fallback::RankDeficient));
+        assert_eq!(kkt.path, KktPath::Envelope);
+        let (p, lambda) = kkt
+            .solve_or_refactor(&hess, &con, &grad, &con.eq.value)
+            .unwrap();
+        let mut r = grad.clone();
+        for &(i, j, v) in &hess {
+            r[i] += v * p[j];
+            if i != j {
+                r[j] += v * p[i];
+            }
+        }
+        for (i, l) in lambda.iter().enumerate() {
+            for (c, v) in con.eq.entries(i) {
+                r[c] += l * v;
+            }
+        }
+        assert!(r.iter().all(|v| v.abs() < 1e-9), "{r:?}");
+        for i in 0..con.eq.len() {
+            let jp: f64 = con.eq.entries(i).map(|(c, v)| v * p[c]).sum();
+            assert!((con.eq.value[i] + jp).abs() < 1e-9);
+        }
+    }
+
+    /// A null-space solve whose residual misses [`NULL_SPACE_RESIDUAL`]
+    /// (forced here by scaling the stored null-space basis) is redone by the
+    /// LDLᵀ path from the same matrix, which gives the exact step.
+    #[test]
+    fn a_null_space_solve_missing_its_residual_test_is_redone_by_the_ldlt() {
+        let n = 4;
+        let hess: Vec<(usize, usize, f64)> = (0..n).map(|j| (j, j, 2.0)).collect();
+        let mut con = Constraints::<&'static str>::default();
+        con.eq.push(0.5, "sum", (0..n).map(|j| (j, 1.0)));
+        let grad = vec![1.0, 0.0, -1.0, 2.0];
+        let mut kkt = Kkt::new(&hess, n, &con).unwrap();
+        assert_eq!(kkt.path, KktPath::NullSpace);
+        kkt.null.spoil_basis();
+        // min Σ (x² + g x) s.t. Σx = −0.5: x_j = −(g_j + λ)/2, λ from the row.
+        let (p, lambda) = kkt
+            .solve_or_refactor(&hess, &con, &grad, &con.eq.value)
+            .unwrap();
+        assert_eq!(kkt.path, KktPath::Envelope);
+        let l = (1.0 - grad.iter().sum::<f64>()) / n as f64;
+        assert!((lambda[0] - l).abs() < 1e-12);
+        for (pj, gj) in p.iter().zip(&grad) {
+            assert!((pj + (gj + l) / 2.0).abs() < 1e-12);
+        }
     }
 }

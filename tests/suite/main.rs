@@ -22,6 +22,7 @@ mod nao_target;
 mod plan_cli;
 mod plan_collocation;
 mod plan_mcap;
+mod plan_nullspace;
 mod plan_planner;
 mod plot;
 mod robot_cli;
