@@ -196,6 +196,16 @@ impl Envelope {
         }
     }
 
+    /// Entries (i, j..j + len) of the strictly lower part (j + len ≤ i)
+    /// inside the envelope of [`Envelope::reset_natural`], to add to
+    /// before the elimination.
+    #[inline]
+    pub(crate) fn row_mut(&mut self, i: usize, j: usize, len: usize) -> &mut [f64] {
+        debug_assert!(j >= self.first[i] && j + len <= i);
+        let at = self.start[i] + (j - self.first[i]);
+        &mut self.l[at..at + len]
+    }
+
     /// The LDLᵀ elimination of a matrix that should be positive definite:
     /// fails ([`Failure::NotDefinite`]) on a pivot not above `min_ratio`
     /// times its row's diagonal entry (or not finite), where

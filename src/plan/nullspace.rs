@@ -50,8 +50,9 @@ pub const MIN_R_RATIO: f64 = 1e-8;
 /// positive definite).
 pub const MIN_PIVOT_RATIO: f64 = 1e-10;
 
-/// H's block-row panels and the reduced system's envelope may hold at most
-/// this many entries per entry of H (its triplets) plus one per variable.
+/// H's diagonal blocks and the reduced system's envelope may each hold at
+/// most this many entries per entry of H (its triplets) plus one per
+/// variable.
 const STORED_PER_ENTRY: usize = 16;
 
 /// Why the null-space solve does not apply.
@@ -83,14 +84,13 @@ struct Block {
     m: usize,
     /// Its null-space columns in the reduced system: z0..z0 + n − m.
     z0: usize,
-    /// Offsets of its n × m QR (column-major) and n × (n − m) Z.
+    /// Offsets of its n × m QR (column-major), n × (n − m) Z and n × n
+    /// diagonal block of H.
     a0: usize,
     zoff: usize,
-    /// The last block H couples it to (≥ itself), its panel's width
-    /// (columns col0..col0 + w) and offset.
+    hoff: usize,
+    /// The last block H couples it to (≥ itself).
     far: usize,
-    w: usize,
-    poff: usize,
 }
 
 impl Block {
@@ -121,10 +121,12 @@ pub struct NullSpace {
     piv: Vec<usize>,
     /// Per block: Z_k (n × (n − m), column-major).
     z: Vec<f64>,
-    /// Per block: its rows of H (n × w, row-major, columns col0..col0 + w),
-    /// the diagonal block full (both triangles), later blocks' columns as
-    /// H's upper triangle.
-    panel: Vec<f64>,
+    /// Per block: its diagonal block of H (n × n, row-major, both
+    /// triangles).
+    diag: Vec<f64>,
+    /// H's entries coupling two blocks (row in the earlier block, column
+    /// in the later; duplicates kept).
+    off: Vec<(usize, usize, f64)>,
     /// The reduced system's LDLᵀ.
     reduced: Envelope,
     /// Work vectors.
@@ -132,6 +134,7 @@ pub struct NullSpace {
     v: Vec<f64>,
     y: Vec<f64>,
     t: Vec<f64>,
+    zr: Vec<f64>,
     first: Vec<usize>,
     keyed: Vec<(usize, usize, usize)>,
 }
@@ -151,7 +154,7 @@ impl NullSpace {
         self.m = eq.len();
         self.blocks_from_pattern(eq)?;
         self.factor_blocks(eq)?;
-        self.assemble_panels(hess)?;
+        self.assemble_hessian(hess)?;
         self.factor_reduced(hess.len())
     }
 
@@ -247,14 +250,16 @@ impl NullSpace {
         free(&mut self.blocks, next, n);
         self.var_block.clear();
         self.var_block.resize(n, 0);
-        let (mut a0, mut zoff, mut z0) = (0, 0, 0);
+        let (mut a0, mut zoff, mut hoff, mut z0) = (0, 0, 0, 0);
         for (k, b) in self.blocks.iter_mut().enumerate() {
             self.var_block[b.col0..b.col0 + b.n].fill(k);
             b.a0 = a0;
             b.zoff = zoff;
+            b.hoff = hoff;
             b.z0 = z0;
             a0 += b.n * b.m;
             zoff += b.n * b.d();
+            hoff += b.n * b.n;
             z0 += b.d();
         }
         Ok(())
@@ -311,40 +316,36 @@ impl NullSpace {
         Ok(())
     }
 
-    /// H into the blocks' row panels.
-    fn assemble_panels(&mut self, hess: &[(usize, usize, f64)]) -> Result<(), Fallback> {
+    /// H into the blocks' diagonal blocks and the list of couplings, and
+    /// each block's farthest coupled block.
+    fn assemble_hessian(&mut self, hess: &[(usize, usize, f64)]) -> Result<(), Fallback> {
         for (k, b) in self.blocks.iter_mut().enumerate() {
             b.far = k;
         }
-        for &(r, c, _) in hess {
-            let (a, b) = (self.var_block[r.min(c)], self.var_block[r.max(c)]);
-            let far = &mut self.blocks[a].far;
-            *far = (*far).max(b);
-        }
-        let mut poff = 0;
-        for k in 0..self.blocks.len() {
-            let far = self.blocks[self.blocks[k].far];
-            let b = &mut self.blocks[k];
-            b.w = far.col0 + far.n - b.col0;
-            b.poff = poff;
-            poff += b.n * b.w;
-        }
-        if poff > STORED_PER_ENTRY * (hess.len() + self.n) {
+        let size = self.blocks.last().map_or(0, |b| b.hoff + b.n * b.n);
+        if size > STORED_PER_ENTRY * (hess.len() + self.n) {
             return Err(Fallback::WideBand);
         }
-        self.panel.clear();
-        self.panel.resize(poff, 0.0);
+        self.diag.clear();
+        self.diag.resize(size, 0.0);
+        self.off.clear();
         for &(r, c, v) in hess {
             let (r, c) = (r.min(c), r.max(c));
-            let b = &self.blocks[self.var_block[r]];
-            self.panel[b.poff + (r - b.col0) * b.w + (c - b.col0)] += v;
+            let (a, b) = (self.var_block[r], self.var_block[c]);
+            let ba = &mut self.blocks[a];
+            if a == b {
+                self.diag[ba.hoff + (r - ba.col0) * ba.n + (c - ba.col0)] += v;
+            } else {
+                ba.far = ba.far.max(b);
+                self.off.push((r, c, v));
+            }
         }
         // The diagonal blocks in full.
         for b in &self.blocks {
-            let p = &mut self.panel[b.poff..b.poff + b.n * b.w];
+            let p = &mut self.diag[b.hoff..b.hoff + b.n * b.n];
             for s in 0..b.n {
                 for t in s + 1..b.n {
-                    p[t * b.w + s] = p[s * b.w + t];
+                    p[t * b.n + s] = p[s * b.n + t];
                 }
             }
         }
@@ -370,36 +371,51 @@ impl NullSpace {
         if stored > STORED_PER_ENTRY * (entries + self.n) {
             return Err(Fallback::WideBand);
         }
-        for a in 0..nb {
-            let ba = self.blocks[a];
-            if ba.d() == 0 {
+        // Diagonal blocks: T = H_aa Z_a (n × d, column-major), then the
+        // lower triangle of Z_aᵀ T.
+        for b in &self.blocks {
+            let (n, d) = (b.n, b.d());
+            if d == 0 {
                 continue;
             }
-            let za = &self.z[ba.zoff..ba.zoff + ba.n * ba.d()];
-            let panel = &self.panel[ba.poff..ba.poff + ba.n * ba.w];
-            for b in a..=ba.far {
-                let bb = self.blocks[b];
-                if bb.d() == 0 {
-                    continue;
+            let z = &self.z[b.zoff..b.zoff + n * d];
+            let h = &self.diag[b.hoff..b.hoff + n * n];
+            self.t.clear();
+            for zt in z.chunks_exact(n) {
+                self.t.extend(h.chunks_exact(n).map(|row| dot(row, zt)));
+            }
+            for (t, tt) in self.t.chunks_exact(n).enumerate() {
+                for (s, zs) in z.chunks_exact(n).take(t + 1).enumerate() {
+                    self.reduced.add(b.z0 + t, b.z0 + s, dot(zs, tt));
                 }
-                let zb = &self.z[bb.zoff..bb.zoff + bb.n * bb.d()];
-                let off = bb.col0 - ba.col0;
-                // T = H_ab Z_b (n_a × d_b, column-major), then
-                // (Z_aᵀ T)ᵀ into the rows of b (the lower triangle).
-                self.t.clear();
-                for zt in zb.chunks_exact(bb.n) {
-                    self.t.extend(
-                        panel
-                            .chunks_exact(ba.w)
-                            .map(|row| dot(&row[off..off + bb.n], zt)),
-                    );
+            }
+        }
+        // Couplings: H_rc (r in block a, c in a later block b) adds
+        // H_rc Z_b[c, :]ᵀ Z_a[r, :] to the rows of b.
+        // Z row by row (row r of Z_a: Z_a[r, 0..d_a] contiguous).
+        self.zr.clear();
+        self.zr.resize(self.z.len(), 0.0);
+        for b in &self.blocks {
+            let (n, d) = (b.n, b.d());
+            for t in 0..d {
+                for r in 0..n {
+                    self.zr[b.zoff + r * d + t] = self.z[b.zoff + t * n + r];
                 }
-                for (t, tt) in self.t.chunks_exact(ba.n).enumerate() {
-                    let i = bb.z0 + t;
-                    let top = if a == b { t + 1 } else { ba.d() };
-                    for (s, zs) in za.chunks_exact(ba.n).take(top).enumerate() {
-                        self.reduced.add(i, ba.z0 + s, dot(zs, tt));
-                    }
+            }
+        }
+        for &(r, c, v) in &self.off {
+            let (ba, bb) = (
+                &self.blocks[self.var_block[r]],
+                &self.blocks[self.var_block[c]],
+            );
+            let (da, db) = (ba.d(), bb.d());
+            let za = &self.zr[ba.zoff + (r - ba.col0) * da..][..da];
+            let zb = &self.zr[bb.zoff + (c - bb.col0) * db..][..db];
+            for (t, &zt) in zb.iter().enumerate() {
+                let w = v * zt;
+                let row = self.reduced.row_mut(bb.z0 + t, ba.z0, da);
+                for (m, &zs) in row.iter_mut().zip(za) {
+                    *m += w * zs;
                 }
             }
         }
@@ -408,24 +424,18 @@ impl NullSpace {
             .map_err(|_| Fallback::Indefinite)
     }
 
-    /// y = H x from the panels.
+    /// y = H x from the diagonal blocks and the couplings.
     fn hess_apply(&self, x: &[f64], y: &mut [f64]) {
-        y.fill(0.0);
         for b in &self.blocks {
-            let xs = &x[b.col0..b.col0 + b.w];
-            for (s, row) in self.panel[b.poff..b.poff + b.n * b.w]
-                .chunks_exact(b.w)
-                .enumerate()
-            {
-                let r = b.col0 + s;
-                y[r] += dot(row, xs);
-                let xr = x[r];
-                if xr != 0.0 {
-                    for (yc, h) in y[b.col0 + b.n..b.col0 + b.w].iter_mut().zip(&row[b.n..]) {
-                        *yc += h * xr;
-                    }
-                }
+            let xs = &x[b.col0..b.col0 + b.n];
+            let h = &self.diag[b.hoff..b.hoff + b.n * b.n];
+            for (yr, row) in y[b.col0..b.col0 + b.n].iter_mut().zip(h.chunks_exact(b.n)) {
+                *yr = dot(row, xs);
             }
+        }
+        for &(r, c, v) in &self.off {
+            y[r] += v * x[c];
+            y[c] += v * x[r];
         }
     }
 
@@ -544,7 +554,7 @@ fn householder_qr(a: &mut [f64], n: usize, m: usize, tau: &mut [f64], piv: &mut 
         *p = j;
     }
     for j in 0..m {
-        let norm = |c: &[f64]| c[j..].iter().map(|v| v * v).sum::<f64>();
+        let norm = |c: &[f64]| dot(&c[j..], &c[j..]);
         let (mut best, mut best_norm) = (j, norm(&a[j * n..(j + 1) * n]));
         for k in j + 1..m {
             let s = norm(&a[k * n..(k + 1) * n]);
@@ -561,7 +571,7 @@ fn householder_qr(a: &mut [f64], n: usize, m: usize, tau: &mut [f64], piv: &mut 
         let (done, rest) = a.split_at_mut((j + 1) * n);
         let col = &mut done[j * n..];
         let alpha = col[j];
-        let sigma: f64 = col[j + 1..].iter().map(|v| v * v).sum();
+        let sigma = dot(&col[j + 1..], &col[j + 1..]);
         if sigma == 0.0 {
             tau[j] = 0.0;
             continue;
