@@ -18,7 +18,7 @@
 
 #![allow(clippy::needless_range_loop)] // joint-index loops mirror the equations
 
-use nalgebra::{Matrix3, Matrix3xX, Matrix6xX, Rotation3, SymmetricEigen, UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, Matrix6xX, Rotation3, SymmetricEigen, UnitQuaternion, Vector3};
 
 use super::sqp::{self, Cone, Multipliers, Problem};
 
@@ -27,7 +27,7 @@ pub type Constraints = sqp::Constraints<Tag>;
 /// Sparse rows named by [`Tag`].
 pub type Rows = sqp::Rows<Tag>;
 use crate::math::skew;
-use crate::robot::{PairDistance, Robot, Side, Workspace};
+use crate::robot::{ChainJoint, Kinematics, PairDistance, Robot, Side, Workspace};
 
 /// Constraint families (the `family` of a row's [`Tag`]), in report
 /// order; their serde names are the ones reports and plan files use.
@@ -189,17 +189,33 @@ impl Grasp {
     }
 }
 
+/// c(θ) of J_l⁻¹ = I − ½K + c(θ)K² (its series below θ = 1e-6).
+fn lji_c(t: f64) -> f64 {
+    if t < 1e-6 {
+        1.0 / 12.0 + t * t / 720.0
+    } else {
+        1.0 / (t * t) - (1.0 + t.cos()) / (2.0 * t * t.sin())
+    }
+}
+
+/// c′(θ)/θ (see [`left_jacobian_inverse_derivative`]).
+fn lji_dc_over_t(t: f64) -> f64 {
+    if t < 0.05 {
+        let t2 = t * t;
+        1.0 / 360.0 + t2 / 7560.0 + t2 * t2 / 201_600.0
+    } else {
+        let h = 0.5 * t;
+        let (s, co) = h.sin_cos();
+        -2.0 / t.powi(4) + 1.0 / (4.0 * t * t * s * s) + co / (s * 2.0 * t.powi(3))
+    }
+}
+
 /// Inverse of the left Jacobian of SO(3) at rotation vector φ: the rotation
 /// vector of exp([ω]×dt)·exp([φ]×) moves by J_l⁻¹(φ)·ω·dt.
 pub fn left_jacobian_inverse(phi: &Vector3<f64>) -> Matrix3<f64> {
     let t = phi.norm();
     let k = skew(phi);
-    let c = if t < 1e-6 {
-        1.0 / 12.0 + t * t / 720.0
-    } else {
-        1.0 / (t * t) - (1.0 + t.cos()) / (2.0 * t * t.sin())
-    };
-    Matrix3::identity() - 0.5 * k + c * k * k
+    Matrix3::identity() - 0.5 * k + lji_c(t) * k * k
 }
 
 /// Directional derivative of [`left_jacobian_inverse`] at φ along δ:
@@ -209,52 +225,192 @@ pub fn left_jacobian_inverse(phi: &Vector3<f64>) -> Matrix3<f64> {
 /// cot(θ/2)/(2θ³) (its series 1/360 + θ²/7560 + θ⁴/201600 below θ = 0.05,
 /// where the closed form loses digits to cancellation).
 pub fn left_jacobian_inverse_derivative(phi: &Vector3<f64>, delta: &Vector3<f64>) -> Matrix3<f64> {
-    let t = phi.norm();
-    let k = skew(phi);
-    let d = skew(delta);
-    let c = if t < 1e-6 {
-        1.0 / 12.0 + t * t / 720.0
-    } else {
-        1.0 / (t * t) - (1.0 + t.cos()) / (2.0 * t * t.sin())
-    };
-    let dc_over_t = if t < 0.05 {
-        let t2 = t * t;
-        1.0 / 360.0 + t2 / 7560.0 + t2 * t2 / 201_600.0
-    } else {
-        let h = 0.5 * t;
-        let (s, co) = h.sin_cos();
-        -2.0 / t.powi(4) + 1.0 / (4.0 * t * t * s * s) + co / (s * 2.0 * t.powi(3))
-    };
-    -0.5 * d + (dc_over_t * phi.dot(delta)) * k * k + c * (d * k + k * d)
+    LeftJacobianInverse::new(phi).derivative(delta)
+}
+
+/// J_l⁻¹(φ) with what its directional derivatives need, evaluated once
+/// per φ (the trigonometric factors) for the curvature's many directions.
+struct LeftJacobianInverse {
+    phi: Vector3<f64>,
+    /// K = [φ]×.
+    k: Matrix3<f64>,
+    c: f64,
+    dc_over_t: f64,
+    matrix: Matrix3<f64>,
+}
+
+impl LeftJacobianInverse {
+    fn new(phi: &Vector3<f64>) -> Self {
+        let t = phi.norm();
+        let k = skew(phi);
+        let c = lji_c(t);
+        Self {
+            phi: *phi,
+            k,
+            c,
+            dc_over_t: lji_dc_over_t(t),
+            matrix: Matrix3::identity() - 0.5 * k + c * k * k,
+        }
+    }
+
+    /// d/dt J_l⁻¹(φ + tδ) at t = 0.
+    fn derivative(&self, delta: &Vector3<f64>) -> Matrix3<f64> {
+        let (k, d) = (self.k, skew(delta));
+        -0.5 * d + (self.dc_over_t * self.phi.dot(delta)) * k * k + self.c * (d * k + k * d)
+    }
 }
 
 fn log_so3(r: &Matrix3<f64>) -> Vector3<f64> {
     crate::math::rotation_vector(r)
 }
 
-/// The pads at one configuration, and where its rows go.
-struct Pads {
+/// The pads' kinematics at one configuration: everything its rows, the
+/// rigid mode's tilt cost and the node curvature are built from
+/// ([`Collocation::evaluate`]).
+#[derive(Debug, Clone)]
+struct NodeKinematics {
     /// Orientations and origins, world.
     rl: Matrix3<f64>,
     rr: Matrix3<f64>,
     tl: Vector3<f64>,
     tr: Vector3<f64>,
+    /// Whether `jl`, `jr` and the chains hold this configuration's.
+    jacobian: bool,
+    /// The pads' geometric Jacobians (6 × dof).
+    jl: Matrix6xX<f64>,
+    jr: Matrix6xX<f64>,
+    /// The joints moving each pad (their axes and origins: ∂J/∂q).
+    chain_l: Vec<ChainJoint>,
+    chain_r: Vec<ChainJoint>,
+    /// log(R_L R_L[1]ᵀ): the exact mode's left orientation row, the rigid
+    /// mode's box tilt (zero in the other modes).
+    phi_left: Vector3<f64>,
+    /// Exact mode: log(R_R R_R[1]ᵀ).
+    phi_right: Vector3<f64>,
+    /// Rigid mode: E = R_R G R_Lᵀ (G = relative_rotationᵀ) and log E.
+    relative: Matrix3<f64>,
+    phi_relative: Vector3<f64>,
+}
+
+impl NodeKinematics {
+    /// No configuration yet (no Jacobian storage).
+    fn empty() -> Self {
+        Self {
+            rl: Matrix3::identity(),
+            rr: Matrix3::identity(),
+            tl: Vector3::zeros(),
+            tr: Vector3::zeros(),
+            jacobian: false,
+            jl: Matrix6xX::zeros(0),
+            jr: Matrix6xX::zeros(0),
+            chain_l: Vec::new(),
+            chain_r: Vec::new(),
+            phi_left: Vector3::zeros(),
+            phi_right: Vector3::zeros(),
+            relative: Matrix3::identity(),
+            phi_relative: Vector3::zeros(),
+        }
+    }
+}
+
+/// The kinematics of every free node at the x of the last
+/// [`Problem::constraints`] call, so that the cost, its gradient and the
+/// curvature at the same x (the SQP asks for all of them right after the
+/// constraints) evaluate no kinematics again. Keyed on x's exact bits and
+/// on the setup fields [`Collocation::evaluate`] reads.
+#[derive(Debug, Default)]
+struct NodeCache {
+    x: Vec<f64>,
+    /// Whether the nodes were evaluated with their Jacobians.
+    jacobian: bool,
+    key: Option<CacheKey>,
+    nodes: Vec<NodeKinematics>,
+}
+
+/// The mode and the grasp's reference rotations.
+type CacheKey = (Mode, [Matrix3<f64>; 3]);
+
+impl NodeCache {
+    fn key(setup: &Setup) -> CacheKey {
+        let g = &setup.grasp;
+        (
+            setup.mode,
+            [g.rotation_left, g.rotation_right, g.relative_rotation],
+        )
+    }
+
+    /// Mark the nodes as evaluated at x (the caller fills them).
+    fn set(&mut self, x: &[f64], jacobian: bool, setup: &Setup) {
+        self.x.clear();
+        self.x.extend_from_slice(x);
+        self.jacobian = jacobian;
+        self.key = Some(Self::key(setup));
+    }
+
+    /// Whether the cache holds x's kinematics (with Jacobians if asked).
+    fn holds(&self, x: &[f64], jacobian: bool, setup: &Setup) -> bool {
+        (self.jacobian || !jacobian)
+            && self.x.len() == x.len()
+            && self
+                .x
+                .iter()
+                .zip(x)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+            && self.key == Some(Self::key(setup))
+    }
+}
+
+/// One configuration's kinematics and where its rows go.
+struct Pads<'k> {
+    kin: &'k NodeKinematics,
     site: Site,
     /// First gradient column.
     col0: usize,
-    jacobian: bool,
 }
 
-/// The linear (top) and angular (bottom) rows of a pad Jacobian.
-fn lin(j: &Matrix6xX<f64>) -> Matrix3xX<f64> {
-    j.fixed_rows::<3>(0).into_owned()
+impl Pads<'_> {
+    fn tag(&self, family: Family) -> Tag {
+        Tag {
+            family,
+            site: self.site,
+        }
+    }
 }
-fn ang(j: &Matrix6xX<f64>) -> Matrix3xX<f64> {
-    j.fixed_rows::<3>(3).into_owned()
+
+/// Three rows of value `v` with gradient columns `cols` (one 3-vector per
+/// joint; zero entries left out), or without gradients.
+fn push3(rows: &mut Rows, tag: Tag, v: Vector3<f64>, cols: Option<&[Vector3<f64>]>, col0: usize) {
+    for i in 0..3 {
+        match cols {
+            Some(m) => rows.push(
+                v[i],
+                tag,
+                m.iter().enumerate().filter_map(|(c, x)| {
+                    let x = x[i];
+                    (x != 0.0).then_some((col0 + c, x))
+                }),
+            ),
+            None => rows.push(v[i], tag, std::iter::empty()),
+        }
+    }
+}
+
+/// `f(c)` for every joint c, into `buf` (three rows' gradient columns).
+fn columns(
+    buf: &mut Vec<Vector3<f64>>,
+    dof: usize,
+    f: impl Fn(usize) -> Vector3<f64>,
+) -> &[Vector3<f64>] {
+    buf.clear();
+    buf.extend((0..dof).map(f));
+    buf
 }
 
 /// The pads' Jacobians and their derivatives at one configuration (what
-/// [`Collocation::node_lagrangian_hessian`] works from).
+/// [`Collocation::node_lagrangian_hessian`] works from), with the columns
+/// each pad's chain moves: outside them a pad's Jacobian and its
+/// derivatives are zero, so the terms of one pad only touch its chain's
+/// block.
 struct PadDerivatives<'a> {
     jl: &'a Matrix6xX<f64>,
     jr: &'a Matrix6xX<f64>,
@@ -265,6 +421,26 @@ struct PadDerivatives<'a> {
     rr: Matrix3<f64>,
     pl: Vector3<f64>,
     pr: Vector3<f64>,
+    /// Chain columns of the left pad, the right pad, and of either.
+    cl: &'a [usize],
+    cr: &'a [usize],
+    both: &'a [usize],
+}
+
+/// Reusable buffers of the node curvature.
+#[derive(Debug, Default)]
+struct HessianScratch {
+    djl: Vec<Matrix6xX<f64>>,
+    djr: Vec<Matrix6xX<f64>>,
+    cl: Vec<usize>,
+    cr: Vec<usize>,
+    both: Vec<usize>,
+    /// Per joint: an angular-velocity column, and a second per-joint vector.
+    w: Vec<Vector3<f64>>,
+    v: Vec<Vector3<f64>>,
+    /// The node block and the Cholesky test's copy.
+    h: nalgebra::DMatrix<f64>,
+    shifted: nalgebra::DMatrix<f64>,
 }
 
 /// A node's equality multipliers read in row order (missing ones are 0).
@@ -287,26 +463,28 @@ impl Cursor<'_> {
 
 /// Rows row..row + 3 of column c.
 fn v3(m: &Matrix6xX<f64>, row: usize, c: usize) -> Vector3<f64> {
-    m.fixed_view::<3, 1>(row, c).into_owned()
+    let s = &m.as_slice()[6 * c + row..6 * c + row + 3];
+    Vector3::new(s[0], s[1], s[2])
 }
 
-/// λᵀ J_l⁻¹(φ) ω_j(q) with ω's derivative `dw(j, k)` and φ's Jacobian
-/// column from `w(k)`: Hessian entries into h (dof × dof).
+/// λᵀ J_l⁻¹(φ) ω_j(q) with ω's columns `w` (one per joint) and their
+/// derivatives `dw(j, k)`: Hessian entries into h over the columns `cols`
+/// (outside them ω and its derivatives are zero).
 fn rotation_term(
     h: &mut nalgebra::DMatrix<f64>,
-    dof: usize,
+    cols: &[usize],
     lam: &Vector3<f64>,
     phi: &Vector3<f64>,
-    w: &dyn Fn(usize) -> Vector3<f64>,
-    dw: &dyn Fn(usize, usize) -> Vector3<f64>,
+    w: &[Vector3<f64>],
+    dw: impl Fn(usize, usize) -> Vector3<f64>,
 ) {
-    let jinv = left_jacobian_inverse(phi);
-    let lj = jinv.transpose() * lam;
-    for k in 0..dof {
-        let phik = jinv * w(k);
-        let dl = left_jacobian_inverse_derivative(phi, &phik).transpose() * lam;
-        for j in 0..dof {
-            h[(j, k)] += lj.dot(&dw(j, k)) + dl.dot(&w(j));
+    let jinv = LeftJacobianInverse::new(phi);
+    let lj = jinv.matrix.transpose() * lam;
+    for &k in cols {
+        let phik = jinv.matrix * w[k];
+        let dl = jinv.derivative(&phik).transpose() * lam;
+        for &j in cols {
+            h[(j, k)] += lj.dot(&dw(j, k)) + dl.dot(&w[j]);
         }
     }
 }
@@ -420,11 +598,15 @@ pub struct Collocation<'a> {
     pub setup: Setup,
     dof: usize,
     ws: Workspace,
-    jl: Matrix6xX<f64>,
-    jr: Matrix6xX<f64>,
-    /// ∂J/∂q_k of both pads (curvature).
-    djl: Vec<Matrix6xX<f64>>,
-    djr: Vec<Matrix6xX<f64>>,
+    /// The free nodes' kinematics at the last `constraints` call's x.
+    cache: NodeCache,
+    /// Kinematics of a configuration outside the cache (midpoints, checks).
+    scratch: NodeKinematics,
+    /// Gradient columns of three rows.
+    cols: Vec<Vector3<f64>>,
+    hessian: HessianScratch,
+    /// The last multipliers split by node (curvature).
+    by_node: Vec<NodeMultipliers>,
     dists: Vec<PairDistance>,
     bounds: PairBounds,
     grad: Vec<f64>,
@@ -444,10 +626,17 @@ impl<'a> Collocation<'a> {
             robot,
             dof,
             ws: robot.workspace(),
-            jl: robot.jacobian_buffer(),
-            jr: robot.jacobian_buffer(),
-            djl: vec![robot.jacobian_buffer(); dof],
-            djr: vec![robot.jacobian_buffer(); dof],
+            cache: NodeCache::default(),
+            scratch: NodeKinematics::empty(),
+            cols: Vec::with_capacity(dof),
+            hessian: HessianScratch {
+                djl: vec![robot.jacobian_buffer(); dof],
+                djr: vec![robot.jacobian_buffer(); dof],
+                h: nalgebra::DMatrix::zeros(dof, dof),
+                shifted: nalgebra::DMatrix::zeros(dof, dof),
+                ..HessianScratch::default()
+            },
+            by_node: Vec::new(),
             dists: Vec::new(),
             bounds: PairBounds::new(robot),
             grad: vec![0.0; dof],
@@ -494,33 +683,62 @@ impl<'a> Collocation<'a> {
         x
     }
 
-    fn node(&self, x: &[f64], k: usize) -> Vec<f64> {
-        // k: 0-based node index over all nodes.
+    /// Node k's configuration (k: 0-based over all nodes).
+    fn node<'b>(&'b self, x: &'b [f64], k: usize) -> &'b [f64] {
         if k == 0 {
-            self.setup.q_init.clone()
+            &self.setup.q_init
         } else if k == self.setup.nodes - 1 {
-            self.setup.q_goal.clone()
+            &self.setup.q_goal
         } else {
-            x[(k - 1) * self.dof..k * self.dof].to_vec()
+            &x[(k - 1) * self.dof..k * self.dof]
         }
-    }
-
-    /// Box rotation from its start at q (rigid mode's cone vector) and, if
-    /// asked, its Jacobian J_l⁻¹(φ)·J_ω,L (3 × dof).
-    fn tilt(&mut self, q: &[f64], jacobian: bool) -> (Vector3<f64>, Option<Matrix3xX<f64>>) {
-        self.robot.fk(q, &mut self.ws).expect("dimension checked");
-        let l = self.robot.pad_pose(&self.ws, Side::Left);
-        let rl = l.rotation.to_rotation_matrix();
-        let phi = log_so3(&(rl.matrix() * self.setup.grasp.rotation_left.transpose()));
-        let j = jacobian.then(|| {
-            self.robot.pad_jacobian(&self.ws, Side::Left, &mut self.jl);
-            left_jacobian_inverse(&phi) * self.jl.fixed_rows::<3>(3)
-        });
-        (phi, j)
     }
 
     fn tilt_cost_active(&self) -> bool {
         self.setup.mode == Mode::Rigid && self.setup.tilt_weight > 0.0
+    }
+
+    /// Forward kinematics at q (into the workspace: collision rows and
+    /// [`Collocation::workspace`] read it), the pads' poses, the mode's
+    /// rotation errors and, with `jacobian`, the pads' Jacobians and chains,
+    /// into `kin`.
+    fn evaluate(&mut self, q: &[f64], jacobian: bool, kin: &mut NodeKinematics) {
+        let robot = self.robot;
+        robot.fk(q, &mut self.ws).expect("dimension checked");
+        let l = robot.pad_pose(&self.ws, Side::Left);
+        let r = robot.pad_pose(&self.ws, Side::Right);
+        kin.rl = *l.rotation.to_rotation_matrix().matrix();
+        kin.rr = *r.rotation.to_rotation_matrix().matrix();
+        kin.tl = l.translation.vector;
+        kin.tr = r.translation.vector;
+        kin.jacobian = jacobian;
+        if jacobian {
+            if kin.jl.ncols() != self.dof {
+                kin.jl = robot.jacobian_buffer();
+                kin.jr = robot.jacobian_buffer();
+            }
+            for (side, p, j, chain) in [
+                (Side::Left, kin.tl, &mut kin.jl, &mut kin.chain_l),
+                (Side::Right, kin.tr, &mut kin.jr, &mut kin.chain_r),
+            ] {
+                let link = robot.arm(side).pad_link;
+                robot.kin.chain(&robot.tree, &self.ws.frames, link, chain);
+                Kinematics::chain_jacobian(chain, &p, j);
+            }
+        }
+        let g = &self.setup.grasp;
+        match self.setup.mode {
+            Mode::Exact => {
+                kin.phi_left = log_so3(&(kin.rl * g.rotation_left.transpose()));
+                kin.phi_right = log_so3(&(kin.rr * g.rotation_right.transpose()));
+            }
+            Mode::Rigid => {
+                kin.relative = kin.rr * g.relative_rotation.transpose() * kin.rl.transpose();
+                kin.phi_relative = log_so3(&kin.relative);
+                kin.phi_left = log_so3(&(kin.rl * g.rotation_left.transpose()));
+            }
+            Mode::Normal | Mode::Grasp => {}
+        }
     }
 
     /// Rows of one configuration `q` placed at node `node` (0-based over all
@@ -546,120 +764,110 @@ impl<'a> Collocation<'a> {
         jacobian: bool,
         out: &mut Constraints,
     ) {
-        let robot = self.robot;
-        robot.fk(q, &mut self.ws).expect("dimension checked");
-        let l = robot.pad_pose(&self.ws, Side::Left);
-        let r = robot.pad_pose(&self.ws, Side::Right);
-        if jacobian {
-            robot.pad_jacobian(&self.ws, Side::Left, &mut self.jl);
-            robot.pad_jacobian(&self.ws, Side::Right, &mut self.jr);
-        }
-        let at = Pads {
-            rl: *l.rotation.to_rotation_matrix().matrix(),
-            rr: *r.rotation.to_rotation_matrix().matrix(),
-            tl: l.translation.vector,
-            tr: r.translation.vector,
-            site,
-            col0,
-            jacobian,
-        };
-        self.position_rows(&at, out);
-        self.orientation_rows(&at, out);
-        if let Some(margin) = self.setup.collision_margin {
-            self.collision_rows(&at, margin, out);
-        }
+        let mut kin = std::mem::replace(&mut self.scratch, NodeKinematics::empty());
+        self.evaluate(q, jacobian, &mut kin);
+        self.rows_from(
+            &Pads {
+                kin: &kin,
+                site,
+                col0,
+            },
+            out,
+        );
+        self.scratch = kin;
     }
 
-    /// Three rows of value `v` and gradient `m` (1×dof rows, or none).
-    fn push3(
-        &self,
-        at: &Pads,
-        rows: &mut Rows,
-        f: Family,
-        v: Vector3<f64>,
-        m: Option<Matrix3xX<f64>>,
-    ) {
-        let tag = Tag {
-            family: f,
-            site: at.site,
-        };
-        for i in 0..3 {
-            match &m {
-                Some(m) => rows.push(
-                    v[i],
-                    tag,
-                    (0..self.dof).filter_map(|c| {
-                        let x = m[(i, c)];
-                        (x != 0.0).then_some((at.col0 + c, x))
-                    }),
-                ),
-                None => rows.push(v[i], tag, std::iter::empty()),
-            }
+    /// The rows of the configuration [`Collocation::evaluate`] left in
+    /// `at.kin` (and in the workspace).
+    fn rows_from(&mut self, at: &Pads, out: &mut Constraints) {
+        let mut cols = std::mem::take(&mut self.cols);
+        self.position_rows(at, &mut cols, out);
+        self.orientation_rows(at, &mut cols, out);
+        self.cols = cols;
+        if let Some(margin) = self.setup.collision_margin {
+            self.collision_rows(at, margin, out);
         }
     }
 
     /// The translation rows: T_L − T_R (exact, normal), the pad targets and
     /// the box centre target.
-    fn position_rows(&self, at: &Pads, out: &mut Constraints) {
-        let (jl, jr, jacobian) = (&self.jl, &self.jr, at.jacobian);
+    fn position_rows(&self, at: &Pads, cols: &mut Vec<Vector3<f64>>, out: &mut Constraints) {
+        let kin = at.kin;
+        let (jl, jr, jacobian, dof) = (&kin.jl, &kin.jr, kin.jacobian, self.dof);
         let g = &self.setup.grasp;
         match self.setup.mode {
             Mode::Exact | Mode::Normal => {
-                let v = at.tl - at.tr - g.relative_translation;
-                let m = jacobian.then(|| lin(jl) - lin(jr));
-                self.push3(at, &mut out.eq, Family::RelativeTranslation, v, m);
+                let v = kin.tl - kin.tr - g.relative_translation;
+                let m = jacobian.then(|| columns(cols, dof, |c| v3(jl, 0, c) - v3(jr, 0, c)));
+                push3(
+                    &mut out.eq,
+                    at.tag(Family::RelativeTranslation),
+                    v,
+                    m,
+                    at.col0,
+                );
             }
             Mode::Rigid | Mode::Grasp => {}
         }
         if let Some([pl, pr]) = self.setup.pad_targets {
-            let m = jacobian.then(|| lin(jl));
-            self.push3(at, &mut out.eq, Family::LeftPosition, at.tl - pl, m);
-            let m = jacobian.then(|| lin(jr));
-            self.push3(at, &mut out.eq, Family::RightPosition, at.tr - pr, m);
+            let m = jacobian.then(|| columns(cols, dof, |c| v3(jl, 0, c)));
+            push3(
+                &mut out.eq,
+                at.tag(Family::LeftPosition),
+                kin.tl - pl,
+                m,
+                at.col0,
+            );
+            let m = jacobian.then(|| columns(cols, dof, |c| v3(jr, 0, c)));
+            push3(
+                &mut out.eq,
+                at.tag(Family::RightPosition),
+                kin.tr - pr,
+                m,
+                at.col0,
+            );
         }
         if let Some((c, scale)) = self.setup.box_centre {
-            let v = ((at.tl + at.tr) * 0.5 - c) * scale;
-            let m = jacobian.then(|| (lin(jl) + lin(jr)) * (0.5 * scale));
-            self.push3(at, &mut out.eq, Family::BoxPosition, v, m);
+            let v = ((kin.tl + kin.tr) * 0.5 - c) * scale;
+            let m = jacobian
+                .then(|| columns(cols, dof, |c| (v3(jl, 0, c) + v3(jr, 0, c)) * (0.5 * scale)));
+            push3(&mut out.eq, at.tag(Family::BoxPosition), v, m, at.col0);
         }
     }
 
     /// The rotation rows of the mode: both orientations (exact), both
     /// normals (normal, grasp), the relative pose and the tilt cone (rigid).
-    fn orientation_rows(&self, at: &Pads, out: &mut Constraints) {
-        let (jl, jr, jacobian) = (&self.jl, &self.jr, at.jacobian);
-        let (rl, rr) = (at.rl, at.rr);
-        let g = &self.setup.grasp;
+    fn orientation_rows(&self, at: &Pads, cols: &mut Vec<Vector3<f64>>, out: &mut Constraints) {
+        let kin = at.kin;
+        let (jl, jr, jacobian, dof) = (&kin.jl, &kin.jr, kin.jacobian, self.dof);
         match self.setup.mode {
             Mode::Exact => {
-                for (f, rot, r0, j) in [
-                    (Family::LeftOrientation, rl, g.rotation_left, jl),
-                    (Family::RightOrientation, rr, g.rotation_right, jr),
+                for (f, phi, j) in [
+                    (Family::LeftOrientation, kin.phi_left, jl),
+                    (Family::RightOrientation, kin.phi_right, jr),
                 ] {
-                    let phi = log_so3(&(rot * r0.transpose()));
-                    let m = jacobian.then(|| left_jacobian_inverse(&phi) * ang(j));
-                    self.push3(at, &mut out.eq, f, phi, m);
+                    let m = jacobian.then(|| {
+                        let jinv = left_jacobian_inverse(&phi);
+                        columns(cols, dof, |c| jinv * v3(j, 3, c))
+                    });
+                    push3(&mut out.eq, at.tag(f), phi, m, at.col0);
                 }
             }
             Mode::Normal | Mode::Grasp => {
                 for (f, rot, (e1, e2), j) in [
-                    (Family::LeftNormal, rl, self.e_left, jl),
-                    (Family::RightNormal, rr, self.e_right, jr),
+                    (Family::LeftNormal, kin.rl, self.e_left, jl),
+                    (Family::RightNormal, kin.rr, self.e_right, jr),
                 ] {
                     let n: Vector3<f64> = rot.column(2).into();
-                    let tag = Tag {
-                        family: f,
-                        site: at.site,
-                    };
+                    let tag = at.tag(f);
                     for e in [e1, e2] {
                         let row = n.cross(&e);
                         if jacobian {
-                            let a = j.fixed_rows::<3>(3);
                             out.eq.push(
                                 n.dot(&e),
                                 tag,
-                                (0..self.dof).filter_map(|c| {
-                                    let x = row.dot(&a.column(c));
+                                (0..dof).filter_map(|c| {
+                                    let x = row.dot(&v3(j, 3, c));
                                     (x != 0.0).then_some((at.col0 + c, x))
                                 }),
                             );
@@ -669,35 +877,55 @@ impl<'a> Collocation<'a> {
                     }
                 }
             }
-            Mode::Rigid => self.rigid_rows(at, out),
+            Mode::Rigid => self.rigid_rows(at, cols, out),
         }
     }
 
     /// Rigid mode: the pads' relative pose (R_Lᵀ(T_R − T_L), R_Lᵀ R_R) and
     /// the cone on the box's rotation from its start.
-    fn rigid_rows(&self, at: &Pads, out: &mut Constraints) {
-        let (jl, jr, jacobian) = (&self.jl, &self.jr, at.jacobian);
-        let (rl, rr) = (at.rl, at.rr);
+    fn rigid_rows(&self, at: &Pads, cols: &mut Vec<Vector3<f64>>, out: &mut Constraints) {
+        let kin = at.kin;
+        let (jl, jr, jacobian, dof) = (&kin.jl, &kin.jr, kin.jacobian, self.dof);
+        let (rl, e) = (kin.rl, kin.relative);
         let g = &self.setup.grasp;
-        let d = at.tr - at.tl;
+        let d = kin.tr - kin.tl;
         let v = rl.transpose() * d - g.relative_translation_local;
-        let m = jacobian.then(|| rl.transpose() * ((lin(jr) - lin(jl)) + skew(&d) * ang(jl)));
-        self.push3(at, &mut out.eq, Family::RelativeTranslationLocal, v, m);
-        let e = rr * g.relative_rotation.transpose() * rl.transpose();
-        let phi = log_so3(&e);
-        let m = jacobian.then(|| left_jacobian_inverse(&phi) * (ang(jr) - e * ang(jl)));
-        self.push3(at, &mut out.eq, Family::RelativeRotation, phi, m);
+        let m = jacobian.then(|| {
+            let (rlt, dx) = (rl.transpose(), skew(&d));
+            columns(cols, dof, |c| {
+                rlt * ((v3(jr, 0, c) - v3(jl, 0, c)) + dx * v3(jl, 3, c))
+            })
+        });
+        push3(
+            &mut out.eq,
+            at.tag(Family::RelativeTranslationLocal),
+            v,
+            m,
+            at.col0,
+        );
+        let phi = kin.phi_relative;
+        let m = jacobian.then(|| {
+            let jinv = left_jacobian_inverse(&phi);
+            columns(cols, dof, |c| jinv * (v3(jr, 3, c) - e * v3(jl, 3, c)))
+        });
+        push3(
+            &mut out.eq,
+            at.tag(Family::RelativeRotation),
+            phi,
+            m,
+            at.col0,
+        );
         // Box rotation cone.
-        let phi = log_so3(&(rl * g.rotation_left.transpose()));
+        let phi = kin.phi_left;
         let mut rows = Rows::default();
-        let m = jacobian.then(|| left_jacobian_inverse(&phi) * ang(jl));
-        self.push3(at, &mut rows, Family::Tilt, phi, m);
+        let m = jacobian.then(|| {
+            let jinv = left_jacobian_inverse(&phi);
+            columns(cols, dof, |c| jinv * v3(jl, 3, c))
+        });
+        push3(&mut rows, at.tag(Family::Tilt), phi, m, at.col0);
         out.cones.push(Cone {
             radius: self.setup.max_tilt,
-            tag: Tag {
-                family: Family::Tilt,
-                site: at.site,
-            },
+            tag: at.tag(Family::Tilt),
             rows,
         });
     }
@@ -728,7 +956,7 @@ impl<'a> Collocation<'a> {
             if d.distance > reach {
                 continue;
             }
-            if at.jacobian {
+            if at.kin.jacobian {
                 robot.distance_gradient(&self.ws, d, &mut self.grad);
                 let grad = &self.grad;
                 out.ineq.push(
@@ -754,7 +982,7 @@ impl<'a> Collocation<'a> {
         let mut tmp = Constraints::default();
         for k in 0..n - 1 {
             let (a, b) = (self.node(x, k), self.node(x, k + 1));
-            let q: Vec<f64> = a.iter().zip(&b).map(|(u, v)| 0.5 * (u + v)).collect();
+            let q: Vec<f64> = a.iter().zip(b).map(|(u, v)| 0.5 * (u + v)).collect();
             tmp.clear();
             self.rows_at(&q, Site::Midpoint(k), 0, jacobian, &mut tmp);
             let cols: Vec<usize> = [k, k + 1]
@@ -762,14 +990,12 @@ impl<'a> Collocation<'a> {
                 .filter(|&j| j >= 1 && j + 1 < n)
                 .map(|j| (j - 1) * d)
                 .collect();
-            let split = |rows: &Rows, i: usize| -> Vec<(usize, f64)> {
-                rows.entries(i)
-                    .flat_map(|(c, v)| cols.iter().map(move |&off| (off + c, 0.5 * v)))
-                    .collect()
-            };
             for i in 0..tmp.ineq.len() {
-                out.ineq
-                    .push(tmp.ineq.value[i], tmp.ineq.tag[i], split(&tmp.ineq, i));
+                let split = tmp
+                    .ineq
+                    .entries(i)
+                    .flat_map(|(c, v)| cols.iter().map(move |&off| (off + c, 0.5 * v)));
+                out.ineq.push(tmp.ineq.value[i], tmp.ineq.tag[i], split);
             }
         }
     }
@@ -790,84 +1016,112 @@ impl<'a> Collocation<'a> {
         cone: &[f64],
         tilt_weight: f64,
     ) -> nalgebra::DMatrix<f64> {
-        let robot = self.robot;
-        robot.fk(q, &mut self.ws).expect("dimension checked");
-        let l = robot.pad_pose(&self.ws, Side::Left);
-        let r = robot.pad_pose(&self.ws, Side::Right);
-        robot.pad_jacobian(&self.ws, Side::Left, &mut self.jl);
-        robot.pad_jacobian(&self.ws, Side::Right, &mut self.jr);
-        let (pl, pr) = (l.translation.vector, r.translation.vector);
-        for (side, p, j, dj) in [
-            (Side::Left, pl, &self.jl, &mut self.djl),
-            (Side::Right, pr, &self.jr, &mut self.djr),
-        ] {
-            let link = robot.arm(side).pad_link;
-            robot
-                .kin
-                .jacobian_derivatives(&robot.tree, &self.ws.frames, link, &p, j, dj);
+        let mut kin = std::mem::replace(&mut self.scratch, NodeKinematics::empty());
+        self.evaluate(q, true, &mut kin);
+        let mut s = std::mem::take(&mut self.hessian);
+        self.node_hessian(&kin, eq, cone, tilt_weight, &mut s);
+        let h = s.h.clone();
+        self.hessian = s;
+        self.scratch = kin;
+        h
+    }
+
+    /// [`Collocation::node_lagrangian_hessian`] at the configuration `kin`
+    /// holds (with its Jacobians), into `s.h`.
+    fn node_hessian(
+        &self,
+        kin: &NodeKinematics,
+        eq: &[f64],
+        cone: &[f64],
+        tilt_weight: f64,
+        s: &mut HessianScratch,
+    ) {
+        debug_assert!(kin.jacobian);
+        let dof = self.dof;
+        Kinematics::chain_jacobian_derivatives(&kin.chain_l, &kin.tl, &kin.jl, &mut s.djl);
+        Kinematics::chain_jacobian_derivatives(&kin.chain_r, &kin.tr, &kin.jr, &mut s.djr);
+        s.cl.clear();
+        s.cl.extend(kin.chain_l.iter().map(|c| c.col));
+        s.cr.clear();
+        s.cr.extend(kin.chain_r.iter().map(|c| c.col));
+        s.both.clear();
+        s.both
+            .extend((0..dof).filter(|c| s.cl.contains(c) || s.cr.contains(c)));
+        if s.h.nrows() != dof {
+            s.h = nalgebra::DMatrix::zeros(dof, dof);
         }
+        let mut h = std::mem::replace(&mut s.h, nalgebra::DMatrix::zeros(0, 0));
+        h.fill(0.0);
+        let (mut w, mut v) = (std::mem::take(&mut s.w), std::mem::take(&mut s.v));
         let k = PadDerivatives {
-            jl: &self.jl,
-            jr: &self.jr,
-            djl: &self.djl,
-            djr: &self.djr,
-            rl: *l.rotation.to_rotation_matrix().matrix(),
-            rr: *r.rotation.to_rotation_matrix().matrix(),
-            pl,
-            pr,
+            jl: &kin.jl,
+            jr: &kin.jr,
+            djl: &s.djl,
+            djr: &s.djr,
+            rl: kin.rl,
+            rr: kin.rr,
+            pl: kin.tl,
+            pr: kin.tr,
+            cl: &s.cl,
+            cr: &s.cr,
+            both: &s.both,
         };
         let mut lam = Cursor { eq, at: 0 };
-        let mut h = nalgebra::DMatrix::<f64>::zeros(self.dof, self.dof);
         self.translation_hessian(&k, &mut lam, &mut h);
         match self.setup.mode {
-            Mode::Exact => self.orientation_hessian(&k, &mut lam, &mut h),
+            Mode::Exact => self.orientation_hessian(&k, kin, &mut lam, &mut w, &mut h),
             Mode::Normal | Mode::Grasp => self.normal_hessian(&k, &mut lam, &mut h),
             Mode::Rigid => {
-                self.rigid_hessian(&k, &mut lam, &mut h);
-                self.tilt_hessian(&k, cone, tilt_weight, &mut h);
+                self.rigid_hessian(&k, kin, &mut lam, (&mut w, &mut v), &mut h);
+                self.tilt_hessian(&k, kin, cone, tilt_weight, (&mut w, &mut v), &mut h);
             }
         }
         // Exact second derivatives are symmetric; symmetrise the round-off.
-        (&h + h.transpose()) * 0.5
+        for a in 0..dof {
+            for b in a..dof {
+                let m = (h[(a, b)] + h[(b, a)]) * 0.5;
+                h[(a, b)] = m;
+                h[(b, a)] = m;
+            }
+        }
+        (s.w, s.v, s.h) = (w, v, h);
     }
 
     /// The translation rows' curvature: T_L − T_R (exact, normal), the pad
-    /// targets and the box centre target.
+    /// targets and the box centre target. Each pad's point only moves with
+    /// its chain: its second derivatives fill that chain's block.
     fn translation_hessian(
         &self,
         k: &PadDerivatives<'_>,
         lam: &mut Cursor<'_>,
         h: &mut nalgebra::DMatrix<f64>,
     ) {
-        let (dof, djl, djr) = (self.dof, k.djl, k.djr);
+        let point = |h: &mut nalgebra::DMatrix<f64>,
+                     lam: Vector3<f64>,
+                     dj: &[Matrix6xX<f64>],
+                     cols: &[usize]| {
+            for &k in cols {
+                for &j in cols {
+                    h[(j, k)] += lam.dot(&v3(&dj[k], 0, j));
+                }
+            }
+        };
         match self.setup.mode {
             Mode::Exact | Mode::Normal => {
                 let lam = lam.take(3);
-                for k in 0..dof {
-                    for j in 0..dof {
-                        h[(j, k)] += lam.dot(&(v3(&djl[k], 0, j) - v3(&djr[k], 0, j)));
-                    }
-                }
+                point(h, lam, k.djl, k.cl);
+                point(h, -lam, k.djr, k.cr);
             }
             Mode::Rigid | Mode::Grasp => {}
         }
         if self.setup.pad_targets.is_some() {
-            for dj in [djl, djr] {
-                let lam = lam.take(3);
-                for k in 0..dof {
-                    for j in 0..dof {
-                        h[(j, k)] += lam.dot(&v3(&dj[k], 0, j));
-                    }
-                }
-            }
+            point(h, lam.take(3), k.djl, k.cl);
+            point(h, lam.take(3), k.djr, k.cr);
         }
         if let Some((_, scale)) = self.setup.box_centre {
             let lam = lam.take(3) * (0.5 * scale);
-            for k in 0..dof {
-                for j in 0..dof {
-                    h[(j, k)] += lam.dot(&(v3(&djl[k], 0, j) + v3(&djr[k], 0, j)));
-                }
-            }
+            point(h, lam, k.djl, k.cl);
+            point(h, lam, k.djr, k.cr);
         }
     }
 
@@ -875,19 +1129,18 @@ impl<'a> Collocation<'a> {
     fn orientation_hessian(
         &self,
         k: &PadDerivatives<'_>,
+        kin: &NodeKinematics,
         lam: &mut Cursor<'_>,
+        w: &mut Vec<Vector3<f64>>,
         h: &mut nalgebra::DMatrix<f64>,
     ) {
-        let g = &self.setup.grasp;
-        for (rot, r0, jx, djx) in [
-            (k.rl, g.rotation_left, k.jl, k.djl),
-            (k.rr, g.rotation_right, k.jr, k.djr),
+        for (phi, jx, djx, cols) in [
+            (kin.phi_left, k.jl, k.djl, k.cl),
+            (kin.phi_right, k.jr, k.djr, k.cr),
         ] {
             let lam = lam.take(3);
-            let phi = log_so3(&(rot * r0.transpose()));
-            rotation_term(h, self.dof, &lam, &phi, &|j| v3(jx, 3, j), &|j, k| {
-                v3(&djx[k], 3, j)
-            });
+            columns(w, self.dof, |j| v3(jx, 3, j));
+            rotation_term(h, cols, &lam, &phi, w, |j, k| v3(&djx[k], 3, j));
         }
     }
 
@@ -898,17 +1151,16 @@ impl<'a> Collocation<'a> {
         lam: &mut Cursor<'_>,
         h: &mut nalgebra::DMatrix<f64>,
     ) {
-        let dof = self.dof;
-        for (rot, (e1, e2), jx, djx) in [
-            (k.rl, self.e_left, k.jl, k.djl),
-            (k.rr, self.e_right, k.jr, k.djr),
+        for (rot, (e1, e2), jx, djx, cols) in [
+            (k.rl, self.e_left, k.jl, k.djl, k.cl),
+            (k.rr, self.e_right, k.jr, k.djr, k.cr),
         ] {
             let lam = lam.take(2);
             let w = e1 * lam[0] + e2 * lam[1];
             let n: Vector3<f64> = rot.column(2).into();
-            for k in 0..dof {
+            for &k in cols {
                 let akn = v3(jx, 3, k).cross(&n);
-                for j in 0..dof {
+                for &j in cols {
                     h[(j, k)] +=
                         v3(&djx[k], 3, j).cross(&n).dot(&w) + v3(jx, 3, j).cross(&akn).dot(&w);
                 }
@@ -916,95 +1168,111 @@ impl<'a> Collocation<'a> {
         }
     }
 
-    /// Rigid mode: the relative pose rows' curvature.
+    /// Rigid mode: the relative pose rows' curvature (they couple the two
+    /// chains: every column of either).
     fn rigid_hessian(
         &self,
         k: &PadDerivatives<'_>,
+        kin: &NodeKinematics,
         lam: &mut Cursor<'_>,
+        (w, v): (&mut Vec<Vector3<f64>>, &mut Vec<Vector3<f64>>),
         h: &mut nalgebra::DMatrix<f64>,
     ) {
-        let (dof, jl, jr, djl, djr) = (self.dof, k.jl, k.jr, k.djl, k.djr);
-        let g = &self.setup.grasp;
+        let (jl, jr, djl, djr, both) = (k.jl, k.jr, k.djl, k.djr, k.both);
+        let dof = self.dof;
         // R_Lᵀ(T_R − T_L): with μ = R_L λ and d = T_R − T_L, the
         // weighted gradient is μ·(∂d_j + d × ω_L,j).
         let mu = k.rl * lam.take(3);
         let d = k.pr - k.pl;
-        for k in 0..dof {
+        // Per column j: ∂d_j + d × ω_L,j.
+        columns(v, dof, |j| {
+            (v3(jr, 0, j) - v3(jl, 0, j)) + d.cross(&v3(jl, 3, j))
+        });
+        for &k in both {
             let dk = v3(jr, 0, k) - v3(jl, 0, k);
             let dmu = v3(jl, 3, k).cross(&mu);
-            for j in 0..dof {
-                let dj = v3(jr, 0, j) - v3(jl, 0, j);
+            for &j in both {
                 let alj = v3(jl, 3, j);
                 let ddj = v3(&djr[k], 0, j) - v3(&djl[k], 0, j);
-                h[(j, k)] += dmu.dot(&(dj + d.cross(&alj)))
-                    + mu.dot(&(ddj + dk.cross(&alj) + d.cross(&v3(&djl[k], 3, j))));
+                h[(j, k)] +=
+                    dmu.dot(&v[j]) + mu.dot(&(ddj + dk.cross(&alj) + d.cross(&v3(&djl[k], 3, j))));
             }
         }
         // log(R_R G R_Lᵀ) (G = relative_rotationᵀ): ω_E = ω_R − E ω_L.
         let lam = lam.take(3);
-        let e = k.rr * g.relative_rotation.transpose() * k.rl.transpose();
-        let phi = log_so3(&e);
-        let we = |j: usize| v3(jr, 3, j) - e * v3(jl, 3, j);
-        let dwe = |j: usize, k: usize| {
-            v3(&djr[k], 3, j) - we(k).cross(&(e * v3(jl, 3, j))) - e * v3(&djl[k], 3, j)
-        };
-        rotation_term(h, dof, &lam, &phi, &we, &dwe);
+        let e = kin.relative;
+        columns(v, dof, |j| e * v3(jl, 3, j));
+        columns(w, dof, |j| v3(jr, 3, j) - v[j]);
+        let (we, ejl) = (&*w, &*v);
+        let dwe =
+            |j: usize, k: usize| v3(&djr[k], 3, j) - we[k].cross(&ejl[j]) - e * v3(&djl[k], 3, j);
+        rotation_term(h, both, &lam, &kin.phi_relative, we, dwe);
     }
 
     /// Rigid mode: the tilt cone's multipliers `cone` and the tilt cost.
     fn tilt_hessian(
         &self,
         k: &PadDerivatives<'_>,
+        kin: &NodeKinematics,
         cone: &[f64],
         tilt_weight: f64,
+        (w, v): (&mut Vec<Vector3<f64>>, &mut Vec<Vector3<f64>>),
         h: &mut nalgebra::DMatrix<f64>,
     ) {
-        let (jl, djl) = (k.jl, k.djl);
-        let phi = log_so3(&(k.rl * self.setup.grasp.rotation_left.transpose()));
+        let (jl, djl, cl) = (k.jl, k.djl, k.cl);
+        let phi = kin.phi_left;
         let mut lam = Vector3::zeros();
         for i in 0..3 {
             lam[i] = cone.get(i).copied().unwrap_or(0.0);
         }
         lam += phi * (2.0 * tilt_weight);
-        rotation_term(h, self.dof, &lam, &phi, &|j| v3(jl, 3, j), &|j, k| {
-            v3(&djl[k], 3, j)
-        });
+        columns(w, self.dof, |j| v3(jl, 3, j));
+        rotation_term(h, cl, &lam, &phi, w, |j, k| v3(&djl[k], 3, j));
         if tilt_weight > 0.0 {
-            let jphi = left_jacobian_inverse(&phi) * jl.fixed_rows::<3>(3);
-            *h += (jphi.transpose() * &jphi) * (2.0 * tilt_weight);
+            // 2w J_φᵀJ_φ with J_φ = J_l⁻¹(φ) J_ω,L.
+            let jinv = left_jacobian_inverse(&phi);
+            let jphi = columns(v, self.dof, |j| jinv * w[j]);
+            for &b in cl {
+                for &a in cl {
+                    h[(a, b)] += jphi[a].dot(&jphi[b]) * (2.0 * tilt_weight);
+                }
+            }
         }
     }
 
-    /// Σ λᵢ ∇cᵢ at q for the rows `rows` of one node (multipliers in the
-    /// same order), into `g` (length dof).
-    fn weighted_gradient(&mut self, q: &[f64], node: usize, m: &NodeMultipliers, g: &mut [f64]) {
+    /// Σ λᵢ ∇gᵢ at q over one node's inequality (collision) rows with the
+    /// multipliers `ineq`, into `g` (length dof).
+    fn weighted_gradient(&mut self, q: &[f64], node: usize, ineq: &[f64], g: &mut [f64]) {
         let mut c = Constraints::default();
         self.node_rows(q, node, 0, true, &mut c);
         g.fill(0.0);
-        let add = |rows: &Rows, lam: &[f64], g: &mut [f64]| {
-            for (i, &l) in lam.iter().enumerate().take(rows.len()) {
-                for (col, v) in rows.entries(i) {
+        if c.ineq.len() == ineq.len() {
+            for (i, &l) in ineq.iter().enumerate() {
+                for (col, v) in c.ineq.entries(i) {
                     g[col] += l * v;
                 }
-            }
-        };
-        add(&c.eq, &m.eq, g);
-        if c.ineq.len() == m.ineq.len() {
-            add(&c.ineq, &m.ineq, g);
-        }
-        for (k, cone) in c.cones.iter().enumerate() {
-            if let Some(l) = m.cone.get(k) {
-                add(&cone.rows, l, g);
             }
         }
     }
 }
 
+/// One node's multipliers (curvature).
 #[derive(Default)]
 struct NodeMultipliers {
     eq: Vec<f64>,
     ineq: Vec<f64>,
-    cone: Vec<Vec<f64>>,
+    /// The node's first cone's (rigid mode: the tilt cone).
+    cone: Vec<f64>,
+    cones: usize,
+}
+
+impl NodeMultipliers {
+    fn clear(&mut self) {
+        self.eq.clear();
+        self.ineq.clear();
+        self.cone.clear();
+        self.cones = 0;
+    }
 }
 
 impl Problem for Collocation<'_> {
@@ -1052,29 +1320,40 @@ impl Problem for Collocation<'_> {
         let d = self.dof;
         let s = &self.setup;
         let mut f = 0.0;
-        let nodes: Vec<Vec<f64>> = (0..n).map(|k| self.node(x, k)).collect();
-        for q in &nodes {
+        for k in 0..n {
+            let q = self.node(x, k);
             for j in 0..d {
                 f += s.weight_q[j] * (s.q_goal[j] - q[j]).powi(2);
             }
         }
         for k in 0..n.saturating_sub(2) {
+            let (a, b, c) = (self.node(x, k), self.node(x, k + 1), self.node(x, k + 2));
             for j in 0..d {
-                f +=
-                    s.weight_u[j] * (nodes[k + 2][j] - 2.0 * nodes[k + 1][j] + nodes[k][j]).powi(2);
+                f += s.weight_u[j] * (c[j] - 2.0 * b[j] + a[j]).powi(2);
             }
         }
         if s.rest_smoothing && n >= 2 {
+            let (a, b) = (self.node(x, 0), self.node(x, 1));
+            let (y, z) = (self.node(x, n - 2), self.node(x, n - 1));
             for j in 0..d {
-                f += s.weight_u[j] * (nodes[1][j] - nodes[0][j]).powi(2);
-                f += s.weight_u[j] * (nodes[n - 1][j] - nodes[n - 2][j]).powi(2);
+                f += s.weight_u[j] * (b[j] - a[j]).powi(2);
+                f += s.weight_u[j] * (z[j] - y[j]).powi(2);
             }
         }
         if self.tilt_cost_active() {
             let w = self.setup.tilt_weight;
+            let hit = self.cache.holds(x, false, &self.setup);
+            let mut kin = std::mem::replace(&mut self.scratch, NodeKinematics::empty());
             for k in 1..n - 1 {
-                f += w * self.tilt(&nodes[k], false).0.norm_squared();
+                let node = if hit {
+                    &self.cache.nodes[k - 1]
+                } else {
+                    self.evaluate(&x[(k - 1) * d..k * d], false, &mut kin);
+                    &kin
+                };
+                f += w * node.phi_left.norm_squared();
             }
+            self.scratch = kin;
         }
         f
     }
@@ -1084,11 +1363,11 @@ impl Problem for Collocation<'_> {
         let d = self.dof;
         let s = &self.setup;
         g.fill(0.0);
-        let nodes: Vec<Vec<f64>> = (0..n).map(|k| self.node(x, k)).collect();
         let free = |k: usize| k >= 1 && k + 1 < n;
         let col = |k: usize, j: usize| (k - 1) * d + j;
-        for (k, q) in nodes.iter().enumerate() {
+        for k in 0..n {
             if free(k) {
+                let q = self.node(x, k);
                 for j in 0..d {
                     g[col(k, j)] += -2.0 * s.weight_q[j] * (s.q_goal[j] - q[j]);
                 }
@@ -1096,7 +1375,7 @@ impl Problem for Collocation<'_> {
         }
         let mut diff = |terms: &[(usize, f64)]| {
             for j in 0..d {
-                let r: f64 = terms.iter().map(|&(k, c)| c * nodes[k][j]).sum();
+                let r: f64 = terms.iter().map(|&(k, c)| c * self.node(x, k)[j]).sum();
                 for &(k, c) in terms {
                     if free(k) {
                         g[col(k, j)] += 2.0 * s.weight_u[j] * r * c;
@@ -1112,14 +1391,24 @@ impl Problem for Collocation<'_> {
             diff(&[(n - 2, -1.0), (n - 1, 1.0)]);
         }
         if self.tilt_cost_active() {
+            // 2w J_φᵀφ with J_φ = J_l⁻¹(φ) J_ω,L.
             let w = self.setup.tilt_weight;
+            let hit = self.cache.holds(x, true, &self.setup);
+            let mut kin = std::mem::replace(&mut self.scratch, NodeKinematics::empty());
             for k in 1..n - 1 {
-                let (phi, j) = self.tilt(&nodes[k], true);
-                let gk = j.expect("asked for").transpose() * phi * (2.0 * w);
+                let node = if hit {
+                    &self.cache.nodes[k - 1]
+                } else {
+                    self.evaluate(&x[(k - 1) * d..k * d], true, &mut kin);
+                    &kin
+                };
+                let phi = node.phi_left;
+                let jinv = left_jacobian_inverse(&phi);
                 for c in 0..d {
-                    g[col(k, c)] += gk[c];
+                    g[col(k, c)] += (jinv * v3(&node.jl, 3, c)).dot(&phi) * (2.0 * w);
                 }
             }
+            self.scratch = kin;
         }
     }
 
@@ -1136,10 +1425,25 @@ impl Problem for Collocation<'_> {
 
     fn constraints(&mut self, x: &[f64], jacobian: bool, out: &mut Constraints) {
         out.clear();
+        let d = self.dof;
+        // Every node's kinematics go into the cache (keyed on x), for the
+        // cost, gradient and curvature at the same x.
+        let mut cache = std::mem::take(&mut self.cache);
+        cache.set(x, jacobian, &self.setup);
+        cache
+            .nodes
+            .resize_with(self.free_nodes(), NodeKinematics::empty);
         for k in 1..self.setup.nodes.saturating_sub(1) {
-            let q = x[(k - 1) * self.dof..k * self.dof].to_vec();
-            self.node_rows(&q, k, (k - 1) * self.dof, jacobian, out);
+            let kin = &mut cache.nodes[k - 1];
+            self.evaluate(&x[(k - 1) * d..k * d], jacobian, kin);
+            let at = Pads {
+                kin,
+                site: Site::Node(k),
+                col0: (k - 1) * d,
+            };
+            self.rows_from(&at, out);
         }
+        self.cache = cache;
         if self.setup.midpoints {
             self.midpoint_rows(x, jacobian, out);
         }
@@ -1153,59 +1457,72 @@ impl Problem for Collocation<'_> {
     ) -> Vec<(usize, usize, f64)> {
         // Block-diagonal (per node): the exact Hessian of the node's
         // Σλᵢcᵢ (closed form, `node_lagrangian_hessian`), collision rows by
-        // forward differences where their multipliers are nonzero.
+        // forward differences where their multipliers are nonzero. The
+        // kinematics are the last `constraints` call's when it was at this
+        // x (the SQP's linearisation), evaluated again otherwise.
         let d = self.dof;
         let mut out = Vec::new();
-        let Some(mut per_node) = self.multipliers_by_node(con, m) else {
+        if !self.split_multipliers(con, m) {
             return out;
-        };
+        }
         let tilt_weight = if self.tilt_cost_active() {
             self.setup.tilt_weight
         } else {
             0.0
         };
         let diag: Vec<f64> = self.setup.weight_q.iter().map(|w| 2.0 * w).collect();
+        let hit = self.cache.holds(x, true, &self.setup);
+        let cache = std::mem::take(&mut self.cache);
+        let by_node = std::mem::take(&mut self.by_node);
+        let mut s = std::mem::take(&mut self.hessian);
+        let mut fresh = NodeKinematics::empty();
+        out.reserve(self.free_nodes() * d * (d + 1) / 2);
         for k in 1..self.setup.nodes.saturating_sub(1) {
-            let nm = std::mem::take(&mut per_node[k]);
-            let q = x[(k - 1) * d..k * d].to_vec();
-            let cone = nm.cone.first().map(|c| c.as_slice()).unwrap_or(&[]);
-            let mut hs = self.node_lagrangian_hessian(&q, &nm.eq, cone, tilt_weight);
+            let q = &x[(k - 1) * d..k * d];
+            let nm = &by_node[k];
+            let kin = if hit {
+                &cache.nodes[k - 1]
+            } else {
+                self.evaluate(q, true, &mut fresh);
+                &fresh
+            };
+            let cone = if nm.cones > 0 { &nm.cone[..] } else { &[] };
+            self.node_hessian(kin, &nm.eq, cone, tilt_weight, &mut s);
             if nm.ineq.iter().any(|l| *l != 0.0) {
-                hs += self.collision_curvature(&q, k, &nm.ineq);
+                s.h += self.collision_curvature(q, k, &nm.ineq);
             }
-            let hs = convexified(hs, &diag);
+            convexify(&mut s, &diag);
             for a in 0..d {
                 for b in a..d {
-                    let v = hs[(a, b)];
+                    let v = s.h[(a, b)];
                     if v != 0.0 {
                         out.push(((k - 1) * d + a, (k - 1) * d + b, v));
                     }
                 }
             }
         }
+        (self.cache, self.by_node, self.hessian) = (cache, by_node, s);
         out
     }
 }
 
 impl Collocation<'_> {
-    /// The flat multipliers split by node, following the row tags of `con`
-    /// (the linearisation at x the SQP just made: no re-evaluation); `None`
-    /// when they do not match its rows. Midpoint rows contribute no
-    /// curvature.
-    fn multipliers_by_node(
-        &self,
-        con: &Constraints,
-        m: &Multipliers,
-    ) -> Option<Vec<NodeMultipliers>> {
+    /// The flat multipliers split by node into `self.by_node`, following
+    /// the row tags of `con` (the linearisation at x the SQP just made: no
+    /// re-evaluation); false when they do not match its rows. Midpoint rows
+    /// contribute no curvature.
+    fn split_multipliers(&mut self, con: &Constraints, m: &Multipliers) -> bool {
         if con.eq.len() != m.eq.len()
             || con.ineq.len() != m.ineq.len()
             || con.cones.len() != m.cone.len()
         {
-            return None;
+            return false;
         }
-        let mut per_node: Vec<NodeMultipliers> = (0..self.setup.nodes)
-            .map(|_| NodeMultipliers::default())
-            .collect();
+        let per_node = &mut self.by_node;
+        per_node.resize_with(self.setup.nodes, NodeMultipliers::default);
+        for pn in per_node.iter_mut() {
+            pn.clear();
+        }
         let node = |t: &Tag| match t.site {
             Site::Node(k) => Some(k),
             Site::Midpoint(_) => None,
@@ -1222,10 +1539,13 @@ impl Collocation<'_> {
         }
         for (c, l) in con.cones.iter().zip(&m.cone) {
             if let Some(pn) = node(&c.tag).and_then(|k| per_node.get_mut(k)) {
-                pn.cone.push(l.clone());
+                if pn.cones == 0 {
+                    pn.cone.extend_from_slice(l);
+                }
+                pn.cones += 1;
             }
         }
-        Some(per_node)
+        true
     }
 
     /// The collision rows' curvature at node k (parry's distances have no
@@ -1235,16 +1555,12 @@ impl Collocation<'_> {
         let d = self.dof;
         let h = 1e-6;
         let (mut g0, mut g1) = (vec![0.0; d], vec![0.0; d]);
-        let only = NodeMultipliers {
-            ineq: ineq.to_vec(),
-            ..NodeMultipliers::default()
-        };
-        self.weighted_gradient(q, k, &only, &mut g0);
+        self.weighted_gradient(q, k, ineq, &mut g0);
         let mut hm = nalgebra::DMatrix::<f64>::zeros(d, d);
         for j in 0..d {
             let mut qp = q.to_vec();
             qp[j] += h;
-            self.weighted_gradient(&qp, k, &only, &mut g1);
+            self.weighted_gradient(&qp, k, ineq, &mut g1);
             for i in 0..d {
                 hm[(i, j)] = (g1[i] - g0[i]) / h;
             }
@@ -1254,26 +1570,59 @@ impl Collocation<'_> {
 }
 
 /// The cost Hessian is diag(2Q_q) = `diag` plus PSD terms: a node block C
-/// is kept as it is when C + diag(2Q_q) is positive definite (then the QP
-/// stays convex); otherwise C + diag(2Q_q) is projected onto the PSD cone
-/// (negative eigenvalues clipped) and diag(2Q_q) taken off again.
-fn convexified(mut hs: nalgebra::DMatrix<f64>, diag: &[f64]) -> nalgebra::DMatrix<f64> {
+/// (`s.h`) is kept as it is when C + diag(2Q_q) is positive definite (then
+/// the QP stays convex); otherwise C + diag(2Q_q) is projected onto the PSD
+/// cone (negative eigenvalues clipped) and diag(2Q_q) taken off again.
+fn convexify(s: &mut HessianScratch, diag: &[f64]) {
     let d = diag.len();
-    let mut shifted = hs.clone();
-    for i in 0..d {
-        shifted[(i, i)] += diag[i];
+    if s.shifted.shape() != s.h.shape() {
+        s.shifted = s.h.clone();
+    } else {
+        s.shifted.copy_from(&s.h);
     }
-    if shifted.clone().cholesky().is_none() {
+    for i in 0..d {
+        s.shifted[(i, i)] += diag[i];
+    }
+    if !cholesky_exists(&mut s.shifted) {
+        let mut shifted = s.h.clone();
+        for i in 0..d {
+            shifted[(i, i)] += diag[i];
+        }
         let eig = SymmetricEigen::new(shifted);
         let vals = eig.eigenvalues.map(|v| v.max(0.0));
-        hs = &eig.eigenvectors
+        s.h = &eig.eigenvectors
             * nalgebra::DMatrix::from_diagonal(&vals)
             * eig.eigenvectors.transpose();
         for i in 0..d {
-            hs[(i, i)] -= diag[i];
+            s.h[(i, i)] -= diag[i];
         }
     }
-    hs
+}
+
+/// Whether the symmetric matrix `m` (its lower triangle) has a Cholesky
+/// factor: nalgebra's `Cholesky::new` step for step (the same operations,
+/// so the same verdict), in place, without its allocations.
+fn cholesky_exists(m: &mut nalgebra::DMatrix<f64>) -> bool {
+    let n = m.nrows();
+    for j in 0..n {
+        for k in 0..j {
+            let factor = -m[(j, k)];
+            for i in j..n {
+                m[(i, j)] += factor * m[(i, k)];
+            }
+        }
+        let diag = m[(j, j)];
+        // Cholesky::new: a zero pivot, or one with no real square root.
+        if diag == 0.0 || diag.is_nan() || diag < 0.0 {
+            return false;
+        }
+        let denom = diag.sqrt();
+        m[(j, j)] = denom;
+        for i in j + 1..n {
+            m[(i, j)] /= denom;
+        }
+    }
+    true
 }
 
 /// Rotation helper for tests and reports: angle of R₁ᵀR₂, rad.

@@ -134,6 +134,19 @@ pub struct Frames {
     pub poses: Vec<Isometry3<f64>>,
 }
 
+/// One configuration joint of a link's chain at a configuration (see
+/// [`Kinematics::chain`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ChainJoint {
+    /// World axis (unit) and origin of the joint.
+    pub axis: Vector3<f64>,
+    pub origin: Vector3<f64>,
+    /// Revolute or continuous (else prismatic).
+    pub revolute: bool,
+    /// The joint's configuration coordinate (its Jacobian column).
+    pub col: usize,
+}
+
 /// Forward kinematics over the part of a tree that matters: the links from
 /// the base to every link of interest, with the chosen joints as the
 /// configuration and every other movable joint held at zero.
@@ -264,6 +277,42 @@ impl Kinematics {
         }
     }
 
+    /// The configuration joints that move `link`, base → tip, at the link
+    /// poses `frames` (after `fk`): each one's world axis and origin, kind
+    /// and coordinate, into `out` (cleared first). What
+    /// [`Kinematics::chain_jacobian`] and
+    /// [`Kinematics::chain_jacobian_derivatives`] work from, so one chain
+    /// serves both.
+    pub fn chain(&self, tree: &Tree, frames: &Frames, link: usize, out: &mut Vec<ChainJoint>) {
+        out.clear();
+        out.extend(self.ancestors[link].iter().map(|&j| {
+            let joint = &tree.joints[j];
+            let (axis, origin) = joint_axis_world(joint, frames);
+            ChainJoint {
+                axis,
+                origin,
+                revolute: joint.kind != JointKind::Prismatic,
+                col: self.q_of_joint[j].expect("chain joints are coordinates"),
+            }
+        }));
+    }
+
+    /// The geometric Jacobian of a point fixed to the chain's last link, as
+    /// [`Kinematics::jacobian`] computes it (the same operations), from the
+    /// chain of [`Kinematics::chain`]. `out` must be 6 × dof.
+    pub fn chain_jacobian(chain: &[ChainJoint], point: &Vector3<f64>, out: &mut Matrix6xX<f64>) {
+        out.as_mut_slice().fill(0.0);
+        for c in chain {
+            if c.revolute {
+                let v = c.axis.cross(&(point - c.origin));
+                out.fixed_view_mut::<3, 1>(0, c.col).copy_from(&v);
+                out.fixed_view_mut::<3, 1>(3, c.col).copy_from(&c.axis);
+            } else {
+                out.fixed_view_mut::<3, 1>(0, c.col).copy_from(&c.axis);
+            }
+        }
+    }
+
     /// Derivatives ∂J/∂q_k, k = 0..dof, of the geometric Jacobian `jac` of a
     /// point fixed to `link` (as [`Kinematics::jacobian`] computed it, after
     /// `fk`), in closed form, into `out[k]` (each 6 × dof; zero when q_k
@@ -291,36 +340,43 @@ impl Kinematics {
         out: &mut [Matrix6xX<f64>],
     ) {
         debug_assert_eq!(out.len(), self.dof());
+        let mut chain = Vec::new();
+        self.chain(tree, frames, link, &mut chain);
+        Self::chain_jacobian_derivatives(&chain, point, jac, out);
+    }
+
+    /// [`Kinematics::jacobian_derivatives`] from the chain of
+    /// [`Kinematics::chain`] (no kinematics evaluated): `out` holds one
+    /// 6 × dof matrix per coordinate; only the chain's columns of the chain's
+    /// matrices are nonzero.
+    pub fn chain_jacobian_derivatives(
+        chain: &[ChainJoint],
+        point: &Vector3<f64>,
+        jac: &Matrix6xX<f64>,
+        out: &mut [Matrix6xX<f64>],
+    ) {
         for m in out.iter_mut() {
-            m.fill(0.0);
+            m.as_mut_slice().fill(0.0);
         }
-        let chain = &self.ancestors[link];
-        let axes: Vec<(Vector3<f64>, Vector3<f64>, bool, usize)> = chain
-            .iter()
-            .map(|&j| {
-                let joint = &tree.joints[j];
-                let (a, o) = joint_axis_world(joint, frames);
-                let col = self.q_of_joint[j].expect("chain joints are coordinates");
-                (a, o, joint.kind != JointKind::Prismatic, col)
-            })
-            .collect();
-        for (pos, &(ak, ok, k_revolute, k)) in axes.iter().enumerate() {
-            let dp: Vector3<f64> = jac.fixed_view::<3, 1>(0, k).into_owned();
-            let m = &mut out[k];
-            for (idx, &(a, o, revolute, col)) in axes.iter().enumerate() {
+        for (pos, k) in chain.iter().enumerate() {
+            let (ak, ok) = (k.axis, k.origin);
+            let dp: Vector3<f64> = jac.fixed_view::<3, 1>(0, k.col).into_owned();
+            let m = &mut out[k.col];
+            for (idx, i) in chain.iter().enumerate() {
+                let (a, o) = (i.axis, i.origin);
                 let (da, d_o) = if idx <= pos {
                     (Vector3::zeros(), Vector3::zeros())
-                } else if k_revolute {
+                } else if k.revolute {
                     (ak.cross(&a), ak.cross(&(o - ok)))
                 } else {
                     (Vector3::zeros(), ak)
                 };
-                if revolute {
+                if i.revolute {
                     let dv = da.cross(&(point - o)) + a.cross(&(dp - d_o));
-                    m.fixed_view_mut::<3, 1>(0, col).copy_from(&dv);
-                    m.fixed_view_mut::<3, 1>(3, col).copy_from(&da);
+                    m.fixed_view_mut::<3, 1>(0, i.col).copy_from(&dv);
+                    m.fixed_view_mut::<3, 1>(3, i.col).copy_from(&da);
                 } else {
-                    m.fixed_view_mut::<3, 1>(0, col).copy_from(&da);
+                    m.fixed_view_mut::<3, 1>(0, i.col).copy_from(&da);
                 }
             }
         }

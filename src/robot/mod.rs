@@ -24,7 +24,7 @@ pub mod urdf_check;
 
 pub use collision::PairDistance;
 pub use config::RobotConfig;
-pub use kinematics::{Frames, Joint, JointKind, Kinematics, Limits, Link, Tree};
+pub use kinematics::{ChainJoint, Frames, Joint, JointKind, Kinematics, Limits, Link, Tree};
 pub use model::{Arm, Robot, Side, Workspace};
 pub use shape::Shape;
 

@@ -3,8 +3,8 @@
 //! optimal cost.
 
 use nalgebra::Vector3;
-use padgrip::plan::collocation::{Collocation, Grasp, Mode, Setup};
-use padgrip::plan::sqp::{self, Constraints, Problem, Status};
+use padgrip::plan::collocation::{Collocation, Grasp, Mode, Setup, Tag};
+use padgrip::plan::sqp::{self, Constraints, Multipliers, Problem, Status};
 use padgrip::robot::{Robot, Side};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -300,5 +300,65 @@ fn lagrangian_hessians_equal_central_differences() {
                 }
             }
         }
+    }
+}
+
+#[test]
+fn cost_gradient_and_curvature_never_use_another_xs_kinematics() {
+    // The collocation keeps every node's kinematics from its last
+    // `constraints` call, keyed on x's bits (and the mode and grasp
+    // rotations), for the cost, gradient and curvature at the same x. At any
+    // other x, after a call without Jacobians, or after the setup changed,
+    // they evaluate afresh: the same numbers, to the bit, as right after the
+    // constraints at that x and as a new problem's.
+    let r = robot("robots/nao.yaml");
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    type Eval = (f64, Vec<f64>, Vec<(usize, usize, f64)>);
+    let eval = |p: &mut Collocation, x: &[f64], con: &Constraints<Tag>, m: &Multipliers| -> Eval {
+        let mut g = vec![0.0; x.len()];
+        p.gradient(x, &mut g);
+        let h = p.curvature(x, con, m);
+        (p.cost(x), g, h)
+    };
+    for mode in [Mode::Exact, Mode::Normal, Mode::Rigid] {
+        let s = setup(&r, 6, mode, Some(0.05));
+        let x0 = Collocation::new(&r, s.clone()).interpolation();
+        let mut near = || -> Vec<f64> {
+            x0.iter()
+                .map(|v| v + rng.random_range(-0.05..0.05))
+                .collect()
+        };
+        let (x1, x2) = (near(), near());
+        let mut p = Collocation::new(&r, s.clone());
+        let mut con = Constraints::default();
+        p.constraints(&x2, true, &mut con);
+        let mut random =
+            |n: usize| -> Vec<f64> { (0..n).map(|_| rng.random_range(-1.0..1.0)).collect() };
+        let m = Multipliers {
+            eq: random(con.eq.len()),
+            ineq: random(con.ineq.len()),
+            cone: con.cones.iter().map(|c| random(c.rows.len())).collect(),
+        };
+        assert!(!m.ineq.is_empty(), "{mode:?}: collision rows to curve");
+        let reference = eval(&mut p, &x2, &con, &m);
+        let fresh = eval(&mut Collocation::new(&r, s.clone()), &x2, &con, &m);
+        assert_eq!(fresh, reference, "{mode:?}: a new problem");
+        let mut other = Constraints::default();
+        p.constraints(&x1, true, &mut other);
+        assert_eq!(eval(&mut p, &x2, &con, &m), reference, "{mode:?}: after x1");
+        p.constraints(&x2, false, &mut other);
+        assert_eq!(
+            eval(&mut p, &x2, &con, &m),
+            reference,
+            "{mode:?}: no Jacobians"
+        );
+        // A changed grasp reference: the cached rotation errors are stale.
+        p.constraints(&x2, true, &mut other);
+        let turn = nalgebra::Rotation3::from_euler_angles(0.01, 0.02, 0.0);
+        p.setup.grasp.rotation_left = turn * p.setup.grasp.rotation_left;
+        let mut changed = s.clone();
+        changed.grasp = p.setup.grasp.clone();
+        let expected = eval(&mut Collocation::new(&r, changed), &x2, &con, &m);
+        assert_eq!(eval(&mut p, &x2, &con, &m), expected, "{mode:?}: new grasp");
     }
 }

@@ -3,7 +3,7 @@
 
 use nalgebra::{Matrix6xX, Vector3};
 use padgrip::math::rotation_vector;
-use padgrip::robot::{Robot, Side};
+use padgrip::robot::{Kinematics, Robot, Side};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -239,6 +239,48 @@ fn pad_jacobians_equal_central_differences() {
                         dw[k]
                     );
                 }
+            }
+        }
+    }
+}
+
+#[test]
+fn chain_jacobian_is_the_jacobian_to_the_bit() {
+    // `Kinematics::chain` + `chain_jacobian` (what the collocation keeps per
+    // node for its curvature) give the same numbers as `jacobian`, and
+    // `chain_jacobian_derivatives` as `jacobian_derivatives`: the same
+    // operations, so the same bits, for both pads and a point off a pad.
+    let r = nao();
+    let mut rng = ChaCha8Rng::seed_from_u64(12);
+    let mut ws = r.workspace();
+    let (mut j, mut jc) = (Matrix6xX::zeros(r.dof()), Matrix6xX::zeros(r.dof()));
+    let (mut dj, mut djc) = (
+        vec![Matrix6xX::zeros(r.dof()); r.dof()],
+        vec![Matrix6xX::zeros(r.dof()); r.dof()],
+    );
+    let mut chain = Vec::new();
+    for _ in 0..20 {
+        let q = random_q(&r, &mut rng);
+        r.fk(&q, &mut ws).unwrap();
+        for side in Side::BOTH {
+            let link = r.arm(side).pad_link;
+            for p in [
+                r.pad_pose(&ws, side).translation.vector,
+                Vector3::new(0.1, -0.2, 0.3),
+            ] {
+                r.point_jacobian(&ws, link, &p, &mut j);
+                r.kin.chain(&r.tree, &ws.frames, link, &mut chain);
+                assert_eq!(chain.len(), 5, "{side:?}: the arm's five joints");
+                jc.fill(f64::NAN);
+                Kinematics::chain_jacobian(&chain, &p, &mut jc);
+                assert_eq!(j, jc, "{side:?}");
+                r.kin
+                    .jacobian_derivatives(&r.tree, &ws.frames, link, &p, &j, &mut dj);
+                for m in djc.iter_mut() {
+                    m.fill(f64::NAN);
+                }
+                Kinematics::chain_jacobian_derivatives(&chain, &p, &j, &mut djc);
+                assert_eq!(dj, djc, "{side:?}");
             }
         }
     }
