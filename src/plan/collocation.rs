@@ -461,6 +461,12 @@ impl Cursor<'_> {
     }
 }
 
+/// Whether every component of v is zero: a cross or matrix product with it
+/// is zero, and adding that changes at most a zero's sign.
+fn is_zero(v: &Vector3<f64>) -> bool {
+    v.x == 0.0 && v.y == 0.0 && v.z == 0.0
+}
+
 /// Rows row..row + 3 of column c.
 fn v3(m: &Matrix6xX<f64>, row: usize, c: usize) -> Vector3<f64> {
     let s = &m.as_slice()[6 * c + row..6 * c + row + 3];
@@ -1051,7 +1057,7 @@ impl<'a> Collocation<'a> {
             s.h = nalgebra::DMatrix::zeros(dof, dof);
         }
         let mut h = std::mem::replace(&mut s.h, nalgebra::DMatrix::zeros(0, 0));
-        h.fill(0.0);
+        h.as_mut_slice().fill(0.0);
         let (mut w, mut v) = (std::mem::take(&mut s.w), std::mem::take(&mut s.v));
         let k = PadDerivatives {
             jl: &kin.jl,
@@ -1192,10 +1198,18 @@ impl<'a> Collocation<'a> {
             let dk = v3(jr, 0, k) - v3(jl, 0, k);
             let dmu = v3(jl, 3, k).cross(&mu);
             for &j in both {
-                let alj = v3(jl, 3, j);
-                let ddj = v3(&djr[k], 0, j) - v3(&djl[k], 0, j);
-                h[(j, k)] +=
-                    dmu.dot(&v[j]) + mu.dot(&(ddj + dk.cross(&alj) + d.cross(&v3(&djl[k], 3, j))));
+                // ∂²d_j/∂q_k + ∂d_k × ω_L,j + d × ∂ω_L,j/∂q_k; the cross
+                // products with a zero column (the other arm's, and ∂ω_j/∂q_k
+                // for j not after k) are zero and left out.
+                let (alj, dalj) = (v3(jl, 3, j), v3(&djl[k], 3, j));
+                let mut t = v3(&djr[k], 0, j) - v3(&djl[k], 0, j);
+                if !is_zero(&alj) {
+                    t += dk.cross(&alj);
+                }
+                if !is_zero(&dalj) {
+                    t += d.cross(&dalj);
+                }
+                h[(j, k)] += dmu.dot(&v[j]) + mu.dot(&t);
             }
         }
         // log(R_R G R_Lᵀ) (G = relative_rotationᵀ): ω_E = ω_R − E ω_L.
@@ -1204,8 +1218,17 @@ impl<'a> Collocation<'a> {
         columns(v, dof, |j| e * v3(jl, 3, j));
         columns(w, dof, |j| v3(jr, 3, j) - v[j]);
         let (we, ejl) = (&*w, &*v);
-        let dwe =
-            |j: usize, k: usize| v3(&djr[k], 3, j) - we[k].cross(&ejl[j]) - e * v3(&djl[k], 3, j);
+        let dwe = |j: usize, k: usize| {
+            let mut r = v3(&djr[k], 3, j);
+            if !is_zero(&ejl[j]) {
+                r -= we[k].cross(&ejl[j]);
+            }
+            let dalj = v3(&djl[k], 3, j);
+            if !is_zero(&dalj) {
+                r -= e * dalj;
+            }
+            r
+        };
         rotation_term(h, both, &lam, &kin.phi_relative, we, dwe);
     }
 
