@@ -1653,3 +1653,37 @@ pub fn rotation_angle(a: &Matrix3<f64>, b: &Matrix3<f64>) -> f64 {
     UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(a.transpose() * b))
         .angle()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn cholesky_test_agrees_with_nalgebra() {
+        // Random symmetric 10 × 10 matrices around the PSD boundary (a PSD
+        // product shifted by a multiple of the identity that straddles its
+        // smallest eigenvalue), and the two exact failures (a zero pivot,
+        // NaN): the in-place test gives nalgebra's verdict every time.
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let (mut yes, mut no) = (0, 0);
+        for _ in 0..400 {
+            let a: nalgebra::DMatrix<f64> =
+                nalgebra::DMatrix::from_fn(10, 10, |_, _| rng.random_range(-1.0..1.0));
+            let s = &a * a.transpose();
+            let low = SymmetricEigen::new(s.clone()).eigenvalues.min();
+            let shift = low * rng.random_range(-1.5..0.5);
+            let m: nalgebra::DMatrix<f64> = s - nalgebra::DMatrix::identity(10, 10) * (low + shift);
+            let expected = m.clone().cholesky().is_some();
+            assert_eq!(cholesky_exists(&mut m.clone()), expected);
+            if expected { yes += 1 } else { no += 1 }
+        }
+        assert!(yes > 50 && no > 50, "{yes} definite, {no} not");
+        let mut zero = nalgebra::DMatrix::<f64>::identity(4, 4);
+        zero[(2, 2)] = 0.0;
+        assert!(zero.clone().cholesky().is_none() && !cholesky_exists(&mut zero));
+        let mut nan = nalgebra::DMatrix::<f64>::identity(4, 4);
+        nan[(1, 1)] = f64::NAN;
+        assert!(nan.clone().cholesky().is_none() && !cholesky_exists(&mut nan));
+    }
+}
