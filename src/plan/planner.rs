@@ -13,6 +13,7 @@ use crate::contact::grasp::{
     self, ExactEnvelope, GRAVITY, GraspInput, GraspRequirement, GraspSettings, PadContact, Prepared,
 };
 use crate::contact::rules::Method;
+use crate::robot::collision::Coherence;
 use crate::robot::{Robot, Side};
 use crate::task::{ForceMethod, LoadedTask, Task};
 
@@ -809,8 +810,9 @@ struct SegmentChecker<'a> {
     robot: &'a Robot,
     /// The legs' rows without the collision rows (checked exactly here).
     rows: Collocation<'a>,
-    /// Pairs by lower bound (a buffer of [`closest_distance`]).
-    order: Vec<(f64, usize)>,
+    /// The pairs' lower bounds carried from sample to sample (see
+    /// [`crate::robot::collision::CollisionModel::closest_distance`]).
+    coherence: Coherence,
     grasp: GraspSettings,
     /// The start's left pad and box orientations (the box pose at a
     /// configuration follows the left pad).
@@ -845,7 +847,7 @@ impl<'a> SegmentChecker<'a> {
             task,
             robot,
             rows: Collocation::new(robot, setup),
-            order: Vec::new(),
+            coherence: robot.collision.coherence(&robot.tree, &robot.kin),
             grasp,
             rot_left: start.rot_left,
             rot_box: start.rot_box,
@@ -1018,7 +1020,9 @@ impl<'a> SegmentChecker<'a> {
         let mut min_d = f64::INFINITY;
         if task.constraints.collision {
             let above = if node { f64::INFINITY } else { segment_min };
-            min_d = closest_distance(robot, &ws.frames, above, &mut self.order);
+            min_d = robot
+                .collision
+                .closest_distance(&ws.frames, q, above, &mut self.coherence);
         }
         let mut worst = (0.0, None);
         for (tag, v) in self.c.violations() {
@@ -1070,34 +1074,6 @@ impl<'a> SegmentChecker<'a> {
 /// error, ~1e-12). Without it, segments whose samples agree to ~1e-11 N
 /// (most of the peer problem at N = 80) could never skip a sample.
 const BOUND_TOLERANCE: f64 = 1e-9;
-
-/// The smallest signed distance of the checked pairs at `frames` (∞ when
-/// none is computed), exact whenever it is below `above`: pairs are visited
-/// by their lower bounds, smallest first, and the search stops at the first
-/// bound that clears both `above` and the smallest distance found (the
-/// remaining pairs cannot be closer). Every pair that is closest, or closer
-/// than `above`, is computed exactly, so the result is the same as from
-/// computing all pairs (where it matters: below `above`).
-fn closest_distance(
-    robot: &Robot,
-    frames: &crate::robot::Frames,
-    above: f64,
-    order: &mut Vec<(f64, usize)>,
-) -> f64 {
-    use crate::robot::collision::LOWER_BOUND_SLACK;
-    let model = &robot.collision;
-    order.clear();
-    order.extend((0..model.pairs().len()).map(|i| (model.lower_bound(frames, i), i)));
-    order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
-    let mut min_d = f64::INFINITY;
-    for &(lower, i) in order.iter() {
-        if lower > above.min(min_d) + LOWER_BOUND_SLACK {
-            break;
-        }
-        min_d = min_d.min(model.distance(frames, i).distance);
-    }
-    min_d
-}
 
 /// Stage 5: the node times, s: each segment as long as its slowest joint
 /// needs at the speed fraction, never shorter than `min_segment_time`.

@@ -319,6 +319,87 @@ impl CollisionModel {
         best
     }
 
+    /// Per-pair bounds carried from one configuration to the next, for
+    /// [`CollisionModel::closest_distance`]; `kin` is the kinematics whose
+    /// link poses the frames will hold (the robot's).
+    pub fn coherence(&self, tree: &Tree, kin: &Kinematics) -> Coherence {
+        let mut reach: Vec<Option<Vec<(usize, f64)>>> = vec![Some(Vec::new()); tree.links.len()];
+        let mut radius = vec![0.0f64; tree.links.len()];
+        for b in &self.bodies {
+            radius[b.link] = radius[b.link].max(b.shape.bound.0.coords.norm() + b.shape.bound.1);
+        }
+        let mut links: Vec<usize> = self
+            .pairs
+            .iter()
+            .flat_map(|p| [p.link_a, p.link_b])
+            .collect();
+        links.sort_unstable();
+        links.dedup();
+        for &l in &links {
+            reach[l] = link_reach(tree, kin, l, radius[l]);
+        }
+        Coherence {
+            reach,
+            links,
+            pair_links: self.pairs.iter().map(|p| (p.link_a, p.link_b)).collect(),
+            motion: vec![0.0; tree.links.len()],
+            q: Vec::new(),
+            bounds: vec![f64::NEG_INFINITY; self.pairs.len()],
+        }
+    }
+
+    /// The smallest signed distance of the checked pairs at `frames` (the
+    /// link poses at configuration `q`), exact whenever it is at most
+    /// `above` (pass ∞ for the exact smallest distance); otherwise some
+    /// value above `above` (∞ when no distance is computed). The same number
+    /// as the minimum of [`CollisionModel::distance`] over every pair
+    /// wherever that minimum is at most `above`.
+    ///
+    /// Each pair's lower bound is the largest of (i) the bound carried in
+    /// `co` from the last configuration it saw (see [`Coherence`]), (ii)
+    /// [`CollisionModel::lower_bound`], (iii) the exact distance less
+    /// [`EXACT_MARGIN`]; (ii) and (iii) are computed lazily, only while the
+    /// cheaper bound does not clear the threshold t = min(`above`, smallest
+    /// distance found) + [`LOWER_BOUND_SLACK`]. The pair with the smallest
+    /// carried bound (usually the last configuration's closest pair) goes
+    /// first, so that t is small early. A pair is left out only when one of
+    /// its lower bounds exceeds t, so its distance is above the smallest
+    /// one found or above `above`: whenever the minimum over all pairs is
+    /// at most `above`, a pair attaining it is computed exactly.
+    pub fn closest_distance(
+        &self,
+        frames: &Frames,
+        q: &[f64],
+        above: f64,
+        co: &mut Coherence,
+    ) -> f64 {
+        co.advance(q);
+        let mut min_d = f64::INFINITY;
+        let n = self.pairs.len();
+        let first = (0..n).fold(0, |best, i| {
+            if co.bounds[i] < co.bounds[best] {
+                i
+            } else {
+                best
+            }
+        });
+        for i in std::iter::once(first).chain((0..n).filter(|&i| i != first)) {
+            let t = above.min(min_d) + LOWER_BOUND_SLACK;
+            if co.bounds[i] > t {
+                continue;
+            }
+            let lower = self.lower_bound(frames, i);
+            co.bounds[i] = co.bounds[i].max(lower);
+            if lower > t {
+                continue;
+            }
+            let d = self.distance(frames, i).distance;
+            co.bounds[i] = co.bounds[i].max(d - EXACT_MARGIN);
+            min_d = min_d.min(d);
+        }
+        min_d
+    }
+
     /// Gradient of a pair's signed distance with respect to q, written into
     /// `grad` (length dof, overwritten).
     pub fn gradient(
@@ -333,6 +414,116 @@ impl CollisionModel {
         kin.add_point_gradient(tree, frames, d.link_b, &d.point_b, &d.normal, grad);
         kin.add_point_gradient(tree, frames, d.link_a, &d.point_a, &-d.normal, grad);
     }
+}
+
+/// Margin on an exact distance ([`CollisionModel::distance`]) when it
+/// becomes a lower bound carried to the next configuration: 10 µm, above
+/// the error of parry's GJK distances (its relative stopping tolerance,
+/// ~1e-8 m on the NAO's pairs and at most 2.5e-6 m measured on random
+/// capsules twice its size) and still far below the millimetres the
+/// bounds decide on.
+pub const EXACT_MARGIN: f64 = 1e-5;
+
+/// Lower bounds on each checked pair's signed distance, carried from one
+/// configuration to the next (made by [`CollisionModel::coherence`], used
+/// by [`CollisionModel::closest_distance`]).
+///
+/// **The bound.** Let link l's shapes lie within the sphere of radius ρ_l
+/// about the link frame's origin, and let the configuration joints j on
+/// l's path from the base have reach R_lj = ρ_l + Σ_k |t_k|, the sum over
+/// the joints k below j on the path down to l (t_k the translation of k's
+/// origin in its parent link; joints that are not coordinates are held at
+/// zero, so fixed). A point p of l's shapes is, in joint j's child frame
+/// (whose origin o_j lies on j's axis), p = T_k1(T_k2(… p_l)) with each
+/// T_k a rotation about its own origin followed by t_k, so
+/// |p − o_j| ≤ R_lj at every configuration. Along the straight line from
+/// q′ to q in joint space, ṗ = Σ_j ω_j × (p − o_j) Δq_j with |ω_j| = 1,
+/// so |p(q) − p(q′)| ≤ Σ_j R_lj |Δq_j| =: m_l. For convex shapes the
+/// signed distance (penetrating or not) is max over unit n of
+/// min_{y∈B} n·y − max_{x∈A} n·x, and every term moves by at most
+/// m_a + m_b when each point of A moves by at most m_a and each of B by at
+/// most m_b; a pair's distance is the minimum over its shape pairs, so
+/// d(q) ≥ d(q′) − (m_a + m_b). The carried bound is thus any lower bound
+/// at q′ less m_a + m_b; the links on a path with a prismatic joint (whose
+/// reach has no bound) carry −∞. The bounds only prune: a pair is still
+/// computed exactly whenever it could be the closest.
+#[derive(Debug, Clone)]
+pub struct Coherence {
+    /// Per link (pair links only): (coordinate, reach R_lj) of each
+    /// configuration joint on its path, `None` when it has no bound.
+    reach: Vec<Option<Vec<(usize, f64)>>>,
+    /// The links in pairs.
+    links: Vec<usize>,
+    pair_links: Vec<(usize, usize)>,
+    /// Per link: the motion bound m_l of the last step.
+    motion: Vec<f64>,
+    /// The configuration the bounds hold at (empty: none yet).
+    q: Vec<f64>,
+    /// Per pair: a lower bound on its signed distance at `q`.
+    bounds: Vec<f64>,
+}
+
+impl Coherence {
+    /// Move the bounds from the last configuration to `q`.
+    fn advance(&mut self, q: &[f64]) {
+        if self.q.len() != q.len() {
+            self.q = q.to_vec();
+            self.bounds.fill(f64::NEG_INFINITY);
+            return;
+        }
+        for &l in &self.links {
+            self.motion[l] = self.link_motion(l, &self.q, q);
+        }
+        for (b, &(la, lb)) in self.bounds.iter_mut().zip(&self.pair_links) {
+            *b -= self.motion[la] + self.motion[lb];
+        }
+        self.q.copy_from_slice(q);
+    }
+
+    /// m_l: how far any point of link `l`'s shapes can move from
+    /// configuration `from` to `to` (∞ without a bound).
+    fn link_motion(&self, l: usize, from: &[f64], to: &[f64]) -> f64 {
+        match &self.reach[l] {
+            Some(r) => r.iter().map(|&(c, rj)| rj * (to[c] - from[c]).abs()).sum(),
+            None => f64::INFINITY,
+        }
+    }
+
+    /// m_a + m_b of pair `pair` from configuration `from` to `to`: its
+    /// signed distance at `to` is at least the one at `from` less this (see
+    /// [`Coherence`]).
+    pub fn motion_bound(&self, pair: usize, from: &[f64], to: &[f64]) -> f64 {
+        let (a, b) = self.pair_links[pair];
+        self.link_motion(a, from, to) + self.link_motion(b, from, to)
+    }
+
+    /// Forget the carried bounds (the next configuration starts afresh).
+    pub fn reset(&mut self) {
+        self.q.clear();
+    }
+}
+
+/// The reach of each configuration joint on link `l`'s path from the base
+/// (see [`Coherence`]), `rho` the radius about l's origin holding its
+/// shapes; `None` when the path has a prismatic coordinate or does not
+/// reach the base.
+fn link_reach(tree: &Tree, kin: &Kinematics, l: usize, rho: f64) -> Option<Vec<(usize, f64)>> {
+    let mut out = Vec::new();
+    let mut below = rho;
+    let mut link = l;
+    while link != kin.base {
+        let j = tree.links[link].parent_joint?;
+        let joint = &tree.joints[j];
+        if let Some(c) = kin.q_index(j) {
+            if joint.kind == super::kinematics::JointKind::Prismatic {
+                return None;
+            }
+            out.push((c, below));
+        }
+        below += joint.origin.translation.vector.norm();
+        link = joint.parent;
+    }
+    Some(out)
 }
 
 /// (distance, point on a, point on b, normal a→b), base frame.

@@ -312,3 +312,106 @@ fn forearms_driven_together_collide() {
         c.distance
     );
 }
+
+/// A random configuration within the joint limits.
+fn random_q(r: &Robot, rng: &mut ChaCha8Rng) -> Vec<f64> {
+    (0..r.dof())
+        .map(|i| rng.random_range(r.lower[i]..=r.upper[i]))
+        .collect()
+}
+
+/// A small random step from q (each joint by up to `step` rad), within the
+/// joint limits.
+fn step_q(r: &Robot, q: &[f64], step: f64, rng: &mut ChaCha8Rng) -> Vec<f64> {
+    q.iter()
+        .enumerate()
+        .map(|(i, x)| (x + rng.random_range(-step..=step)).clamp(r.lower[i], r.upper[i]))
+        .collect()
+}
+
+#[test]
+fn carried_bound_never_exceeds_the_distance() {
+    // The temporal-coherence bound of the segment checks: a pair's signed
+    // distance at q2 is at least its distance (and its closed-form lower
+    // bound) at q1 less the pair's motion bound from q1 to q2, over 2000
+    // random configurations and small random steps (penetrating pairs
+    // included).
+    let r = nao();
+    let co = r.collision.coherence(&r.tree, &r.kin);
+    let mut rng = ChaCha8Rng::seed_from_u64(23);
+    let mut ws = r.workspace();
+    let n = r.collision.pairs().len();
+    let (mut tightest, mut penetrating) = (f64::INFINITY, 0);
+    for k in 0..2000 {
+        let q1 = random_q(&r, &mut rng);
+        let step = [0.002, 0.02, 0.1][k % 3];
+        let q2 = step_q(&r, &q1, step, &mut rng);
+        r.fk(&q1, &mut ws).unwrap();
+        let d1: Vec<f64> = (0..n)
+            .map(|i| r.collision.distance(&ws.frames, i).distance)
+            .collect();
+        let l1: Vec<f64> = (0..n)
+            .map(|i| r.collision.lower_bound(&ws.frames, i))
+            .collect();
+        r.fk(&q2, &mut ws).unwrap();
+        for i in 0..n {
+            let d2 = r.collision.distance(&ws.frames, i).distance;
+            let m = co.motion_bound(i, &q1, &q2);
+            assert!(m.is_finite() && m >= 0.0);
+            let carried = (d1[i] - padgrip::robot::collision::EXACT_MARGIN).max(l1[i]) - m;
+            assert!(
+                carried <= d2 + 1e-12,
+                "pair {i}: carried {carried} > distance {d2} (step {step})"
+            );
+            // The motion bound alone holds with parry's round-off (1e-8).
+            assert!(d1[i] - m <= d2 + 1e-8, "pair {i}: {} - {m} > {d2}", d1[i]);
+            tightest = tightest.min(d2 - (d1[i] - m));
+            penetrating += usize::from(d2 < 0.0);
+        }
+    }
+    eprintln!("tightest slack of the motion bound: {tightest:.3e} m");
+    assert!(penetrating > 0);
+}
+
+#[test]
+fn closest_distance_equals_the_minimum_over_all_pairs() {
+    // With the carried bounds, the lower bounds and the pruning, the
+    // smallest distance is the minimum over all pairs computed exactly,
+    // bit for bit, whenever that minimum is at most `above`, and above
+    // `above` otherwise: along random walks of small steps (as between the
+    // samples of a segment) with random jumps, at ∞ (nodes) and at
+    // thresholds near the minimum (between nodes).
+    let r = nao();
+    let mut co = r.collision.coherence(&r.tree, &r.kin);
+    let mut rng = ChaCha8Rng::seed_from_u64(29);
+    let mut ws = r.workspace();
+    let n = r.collision.pairs().len();
+    let mut q = random_q(&r, &mut rng);
+    let (mut exact, mut above_count) = (0, 0);
+    for k in 0..3000 {
+        q = if k % 50 == 0 {
+            random_q(&r, &mut rng)
+        } else {
+            step_q(&r, &q, [0.001, 0.01, 0.05][k % 3], &mut rng)
+        };
+        r.fk(&q, &mut ws).unwrap();
+        let all = (0..n)
+            .map(|i| r.collision.distance(&ws.frames, i).distance)
+            .fold(f64::INFINITY, f64::min);
+        let above = match k % 4 {
+            0 => f64::INFINITY,
+            1 => all + rng.random_range(-0.01..0.01),
+            2 => all,
+            _ => all + rng.random_range(-1e-3..1e-3),
+        };
+        let got = r.collision.closest_distance(&ws.frames, &q, above, &mut co);
+        if all <= above {
+            assert_eq!(got.to_bits(), all.to_bits(), "step {k}: {got} vs {all}");
+            exact += 1;
+        } else {
+            assert!(got > above, "step {k}: {got} <= {above} (minimum {all})");
+            above_count += 1;
+        }
+    }
+    assert!(exact > 1000 && above_count > 300, "{exact} {above_count}");
+}
