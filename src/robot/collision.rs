@@ -76,6 +76,32 @@ impl Solid {
     }
 }
 
+impl Solid {
+    /// Support function: max over the solid's points x of n·x, the solid on
+    /// a link at pose `link` (base frame), `n` in the base frame.
+    fn support(&self, link: &Isometry3<f64>, n: &Vector3<f64>) -> f64 {
+        match self {
+            Solid::Capsule(a, b, r) => {
+                let (pa, pb) = (link * a, link * b);
+                n.dot(&pa.coords).max(n.dot(&pb.coords)) + r
+            }
+            Solid::Cuboid(pose, half) => {
+                let w = link * pose;
+                let l = w.rotation.inverse_transform_vector(n);
+                n.dot(&w.translation.vector)
+                    + half.x * l.x.abs()
+                    + half.y * l.y.abs()
+                    + half.z * l.z.abs()
+            }
+            Solid::Cylinder(pose, r, hl) => {
+                let w = link * pose;
+                let l = w.rotation.inverse_transform_vector(n);
+                n.dot(&w.translation.vector) + hl * l.z.abs() + r * l.x.hypot(l.y)
+            }
+        }
+    }
+}
+
 impl std::fmt::Debug for Compiled {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Compiled")
@@ -345,6 +371,7 @@ impl CollisionModel {
             motion: vec![0.0; tree.links.len()],
             q: Vec::new(),
             bounds: vec![f64::NEG_INFINITY; self.pairs.len()],
+            normals: vec![None; self.pairs.len()],
         }
     }
 
@@ -357,9 +384,14 @@ impl CollisionModel {
     ///
     /// Each pair's lower bound is the largest of (i) the bound carried in
     /// `co` from the last configuration it saw (see [`Coherence`]), (ii)
-    /// [`CollisionModel::lower_bound`], (iii) the exact distance less
-    /// [`EXACT_MARGIN`]; (ii) and (iii) are computed lazily, only while the
-    /// cheaper bound does not clear the threshold t = min(`above`, smallest
+    /// [`CollisionModel::separation`] along the normal of the pair's last
+    /// exact distance (tight to second order in the step: it only prunes
+    /// when it clears the threshold by [`EXACT_MARGIN`], more than the
+    /// exact distances' error), (iii) [`CollisionModel::lower_bound`], (iv)
+    /// the exact distance; each less [`EXACT_MARGIN`] where it is kept for
+    /// the next configuration, except (iii) (exact in closed form and loose
+    /// by millimetres). (ii)–(iv) are computed lazily, only while the
+    /// cheaper bounds do not clear the threshold t = min(`above`, smallest
     /// distance found) + [`LOWER_BOUND_SLACK`]. The pair with the smallest
     /// carried bound (usually the last configuration's closest pair) goes
     /// first, so that t is small early. A pair is left out only when one of
@@ -388,16 +420,43 @@ impl CollisionModel {
             if co.bounds[i] > t {
                 continue;
             }
+            if let Some(n) = co.normals[i] {
+                let sat = self.separation(frames, i, &n);
+                co.bounds[i] = co.bounds[i].max(sat - EXACT_MARGIN);
+                if sat > t + EXACT_MARGIN {
+                    continue;
+                }
+            }
             let lower = self.lower_bound(frames, i);
             co.bounds[i] = co.bounds[i].max(lower);
             if lower > t {
                 continue;
             }
-            let d = self.distance(frames, i).distance;
-            co.bounds[i] = co.bounds[i].max(d - EXACT_MARGIN);
-            min_d = min_d.min(d);
+            let d = self.distance(frames, i);
+            co.bounds[i] = co.bounds[i].max(d.distance - EXACT_MARGIN);
+            co.normals[i] = Some(d.normal);
+            min_d = min_d.min(d.distance);
         }
         min_d
+    }
+
+    /// The separating-axis lower bound of pair `index` along the unit
+    /// vector `n`: the minimum over its shape pairs (A on link a, B on b) of
+    /// min_{y∈B} n·y − max_{x∈A} n·x, from the shapes' support functions in
+    /// closed form. For convex shapes the signed distance (separated or
+    /// penetrating) is the maximum of this over all unit n, so it never
+    /// exceeds [`CollisionModel::distance`] (up to the exact distances'
+    /// error); along the normal of a nearby configuration's exact distance
+    /// it is tight to second order.
+    pub fn separation(&self, frames: &Frames, index: usize, n: &Vector3<f64>) -> f64 {
+        let mut best = f64::INFINITY;
+        for &(i, j) in &self.pairs[index].bodies {
+            let (a, b) = (&self.bodies[i], &self.bodies[j]);
+            let ha = a.shape.solid.support(&frames.poses[a.link], n);
+            let hb = b.shape.solid.support(&frames.poses[b.link], &-n);
+            best = best.min(-hb - ha);
+        }
+        best
     }
 
     /// Gradient of a pair's signed distance with respect to q, written into
@@ -461,6 +520,8 @@ pub struct Coherence {
     q: Vec<f64>,
     /// Per pair: a lower bound on its signed distance at `q`.
     bounds: Vec<f64>,
+    /// Per pair: the normal of its last exact distance.
+    normals: Vec<Option<Vector3<f64>>>,
 }
 
 impl Coherence {

@@ -331,10 +331,11 @@ fn step_q(r: &Robot, q: &[f64], step: f64, rng: &mut ChaCha8Rng) -> Vec<f64> {
 
 #[test]
 fn carried_bound_never_exceeds_the_distance() {
-    // The temporal-coherence bound of the segment checks: a pair's signed
+    // The temporal-coherence bounds of the segment checks: a pair's signed
     // distance at q2 is at least its distance (and its closed-form lower
-    // bound) at q1 less the pair's motion bound from q1 to q2, over 2000
-    // random configurations and small random steps (penetrating pairs
+    // bound) at q1 less the pair's motion bound from q1 to q2, and at least
+    // its separating-axis bound along q1's normal (or any direction), over
+    // 2000 random configurations and small random steps (penetrating pairs
     // included).
     let r = nao();
     let co = r.collision.coherence(&r.tree, &r.kin);
@@ -342,6 +343,7 @@ fn carried_bound_never_exceeds_the_distance() {
     let mut ws = r.workspace();
     let n = r.collision.pairs().len();
     let (mut tightest, mut penetrating) = (f64::INFINITY, 0);
+    let mut worst_sat = f64::INFINITY;
     for k in 0..2000 {
         let q1 = random_q(&r, &mut rng);
         let step = [0.002, 0.02, 0.1][k % 3];
@@ -352,6 +354,9 @@ fn carried_bound_never_exceeds_the_distance() {
             .collect();
         let l1: Vec<f64> = (0..n)
             .map(|i| r.collision.lower_bound(&ws.frames, i))
+            .collect();
+        let n1: Vec<Vector3<f64>> = (0..n)
+            .map(|i| r.collision.distance(&ws.frames, i).normal)
             .collect();
         r.fk(&q2, &mut ws).unwrap();
         for i in 0..n {
@@ -365,11 +370,27 @@ fn carried_bound_never_exceeds_the_distance() {
             );
             // The motion bound alone holds with parry's round-off (1e-8).
             assert!(d1[i] - m <= d2 + 1e-8, "pair {i}: {} - {m} > {d2}", d1[i]);
+            // The separating-axis bound along q1's normal (as the checks
+            // use it) and along a random direction, within parry's error.
+            let along = r.collision.separation(&ws.frames, i, &n1[i]);
+            assert!(along <= d2 + 1e-8, "pair {i}: separation {along} > {d2}");
+            let u = Vector3::new(
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+            );
+            if u.norm() > 1e-3 {
+                let any = r.collision.separation(&ws.frames, i, &u.normalize());
+                assert!(any <= d2 + 1e-8, "pair {i}: separation {any} > {d2}");
+            }
+            worst_sat = worst_sat.min(d2 - along);
             tightest = tightest.min(d2 - (d1[i] - m));
             penetrating += usize::from(d2 < 0.0);
         }
     }
-    eprintln!("tightest slack of the motion bound: {tightest:.3e} m");
+    eprintln!(
+        "tightest slack: motion bound {tightest:.3e} m, separation along the last normal {worst_sat:.3e} m"
+    );
     assert!(penetrating > 0);
 }
 
