@@ -10,7 +10,7 @@
 use std::hint::black_box;
 use std::path::Path;
 
-use padgrip::plan::collocation::{Collocation, Grasp, Mode, Setup};
+use padgrip::plan::collocation::{Collocation, Setup};
 use padgrip::plan::planner::{self, Options};
 use padgrip::plan::sqp;
 use padgrip::robot::Robot;
@@ -24,39 +24,10 @@ fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
 }
 
-const Q_INIT: [f64; 10] = [
-    1.087419, 0.187506, -1.490980, -1.172975, -0.203603, 1.087681, -0.185713, 1.491916, 1.173664,
-    0.201593,
-];
-const Q_GOAL: [f64; 10] = [
-    1.108213, -0.195569, -1.637736, -1.245161, 0.206569, 0.879530, -0.631967, 0.948424, 0.898343,
-    0.855849,
-];
-
 #[divan::bench(args = [10, 20, 40, 80])]
 fn peer_sqp(bencher: divan::Bencher, nodes: usize) {
     let robot = Robot::load(&root().join("tasks/bench/peer_nao.yaml")).unwrap();
-    let mut grasp = Grasp::at(&robot, &Q_INIT);
-    grasp.relative_translation = nalgebra::Vector3::new(0.0, 0.10, 0.0);
-    grasp.normal_left = nalgebra::Vector3::new(0.0, -1.0, 0.0);
-    grasp.normal_right = nalgebra::Vector3::new(0.0, 1.0, 0.0);
-    let setup = Setup {
-        nodes,
-        q_init: Q_INIT.to_vec(),
-        q_goal: Q_GOAL.to_vec(),
-        weight_q: vec![1.0; 10],
-        weight_u: vec![100.0; 10],
-        rest_smoothing: false,
-        mode: Mode::Normal,
-        grasp,
-        max_tilt: 0.3,
-        tilt_weight: 0.0,
-        collision_margin: None,
-        collision_activation: 0.03,
-        pad_targets: None,
-        box_centre: None,
-        midpoints: false,
-    };
+    let setup = Setup::peer(&robot, nodes);
     let settings = sqp::Settings::default();
     bencher.bench_local(|| {
         let mut p = Collocation::new(&robot, setup.clone());

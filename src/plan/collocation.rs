@@ -525,6 +525,46 @@ pub struct Setup {
     pub midpoints: bool,
 }
 
+impl Setup {
+    /// The peer problem (`tasks/bench/peer_exp1.yaml` as one collocation,
+    /// without the planner around it) at `nodes` nodes, for the benchmarks
+    /// and the KKT tests: normal mode, T_L − T_R = (0, 0.10, 0) m and the
+    /// pad normals (0, ∓1, 0) held, Q_q = 1, Q_u = 100, no rest smoothing,
+    /// no collision rows, between the peer's rounded end configurations.
+    /// `robot` is `tasks/bench/peer_nao.yaml`'s.
+    pub fn peer(robot: &Robot, nodes: usize) -> Self {
+        const Q_INIT: [f64; 10] = [
+            1.087419, 0.187506, -1.490980, -1.172975, -0.203603, 1.087681, -0.185713, 1.491916,
+            1.173664, 0.201593,
+        ];
+        const Q_GOAL: [f64; 10] = [
+            1.108213, -0.195569, -1.637736, -1.245161, 0.206569, 0.879530, -0.631967, 0.948424,
+            0.898343, 0.855849,
+        ];
+        let mut grasp = Grasp::at(robot, &Q_INIT);
+        grasp.relative_translation = Vector3::new(0.0, 0.10, 0.0);
+        grasp.normal_left = Vector3::new(0.0, -1.0, 0.0);
+        grasp.normal_right = Vector3::new(0.0, 1.0, 0.0);
+        Setup {
+            nodes,
+            q_init: Q_INIT.to_vec(),
+            q_goal: Q_GOAL.to_vec(),
+            weight_q: vec![1.0; 10],
+            weight_u: vec![100.0; 10],
+            rest_smoothing: false,
+            mode: Mode::Normal,
+            grasp,
+            max_tilt: 0.3,
+            tilt_weight: 0.0,
+            collision_margin: None,
+            collision_activation: 0.03,
+            pad_targets: None,
+            box_centre: None,
+            midpoints: false,
+        }
+    }
+}
+
 /// Conservative lower bounds on the checked pairs' signed distances: each
 /// link's shapes enclosed in one sphere (in the link frame), a pair's
 /// distance ≥ |c_a − c_b| − r_a − r_b. Cheap, and exact distances are only

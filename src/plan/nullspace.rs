@@ -450,9 +450,15 @@ impl NullSpace {
         lambda: &mut [f64],
         residual: &mut [f64],
     ) -> f64 {
-        let n = self.n;
-        debug_assert_eq!((top.len(), bottom.len(), p.len()), (n, self.m, n));
-        // The particular step p_r,k = Q₁ R⁻ᵀ Pᵀ b_k.
+        debug_assert_eq!((top.len(), bottom.len(), p.len()), (self.n, self.m, self.n));
+        self.particular_step(bottom, p);
+        self.add_null_space_step(top, p);
+        self.multipliers_and_residual(top, bottom, p, lambda, residual)
+    }
+
+    /// The particular step p_r,k = Q₁ R⁻ᵀ Pᵀ b_k of every block into `p`
+    /// (zero on blocks without rows).
+    fn particular_step(&self, bottom: &[f64], p: &mut [f64]) {
         p.fill(0.0);
         for b in &self.blocks {
             if b.m == 0 {
@@ -470,9 +476,13 @@ impl NullSpace {
                 reflect(&a[j * b.n..(j + 1) * b.n], j, self.tau[b.row0 + j], x);
             }
         }
-        // The reduced system Zᵀ H Z y = Zᵀ (a − H p_r), then p += Z y.
+    }
+
+    /// The reduced system Zᵀ H Z y = Zᵀ (a − H p_r) for the particular step
+    /// in `p`, then p += Z y.
+    fn add_null_space_step(&mut self, top: &[f64], p: &mut [f64]) {
         let mut hx = std::mem::take(&mut self.hx);
-        hx.resize(n, 0.0);
+        hx.resize(self.n, 0.0);
         self.hess_apply(p, &mut hx);
         self.y.clear();
         for b in &self.blocks {
@@ -498,7 +508,21 @@ impl NullSpace {
                 }
             }
         }
-        // v = a − H p; λ_k = P R⁻¹ Q₁ᵀ v_k; the residual v − Jᵀλ, b − J p.
+        self.hx = hx;
+    }
+
+    /// v = a − H p; λ_k = P R⁻¹ Q₁ᵀ v_k; K's residual [v − Jᵀλ; b − J p]
+    /// into `residual`, returning its largest magnitude.
+    fn multipliers_and_residual(
+        &mut self,
+        top: &[f64],
+        bottom: &[f64],
+        p: &[f64],
+        lambda: &mut [f64],
+        residual: &mut [f64],
+    ) -> f64 {
+        let n = self.n;
+        let mut hx = std::mem::take(&mut self.hx);
         self.hess_apply(p, &mut hx);
         self.v.clear();
         self.v.extend(top.iter().zip(&hx).map(|(a, h)| a - h));

@@ -2058,40 +2058,12 @@ mod tests {
     /// residuals on K itself.
     #[test]
     fn envelope_kkt_solves_match_qdldl_on_the_peer_problem() {
-        use crate::plan::collocation::{Collocation, Grasp, Mode, Setup};
+        use crate::plan::collocation::{Collocation, Setup};
         use crate::robot::Robot;
         use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettings};
         let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
         let robot = Robot::load(&root.join("tasks/bench/peer_nao.yaml")).unwrap();
-        let q_init = [
-            1.087419, 0.187506, -1.490980, -1.172975, -0.203603, 1.087681, -0.185713, 1.491916,
-            1.173664, 0.201593,
-        ];
-        let q_goal = [
-            1.108213, -0.195569, -1.637736, -1.245161, 0.206569, 0.879530, -0.631967, 0.948424,
-            0.898343, 0.855849,
-        ];
-        let mut grasp = Grasp::at(&robot, &q_init);
-        grasp.relative_translation = nalgebra::Vector3::new(0.0, 0.10, 0.0);
-        grasp.normal_left = nalgebra::Vector3::new(0.0, -1.0, 0.0);
-        grasp.normal_right = nalgebra::Vector3::new(0.0, 1.0, 0.0);
-        let setup = Setup {
-            nodes: 12,
-            q_init: q_init.to_vec(),
-            q_goal: q_goal.to_vec(),
-            weight_q: vec![1.0; 10],
-            weight_u: vec![100.0; 10],
-            rest_smoothing: false,
-            mode: Mode::Normal,
-            grasp,
-            max_tilt: 0.3,
-            tilt_weight: 0.0,
-            collision_margin: None,
-            collision_activation: 0.03,
-            pad_targets: None,
-            box_centre: None,
-            midpoints: false,
-        };
+        let setup = Setup::peer(&robot, 12);
         let mut p = Collocation::new(&robot, setup);
         let n = p.dim();
         let cost_hess = p.hessian();
@@ -2193,39 +2165,11 @@ mod tests {
     /// path on the same system, 1e-9 of the largest entry.
     #[test]
     fn null_space_kkt_solves_match_the_envelope_path_on_the_peer_problem() {
-        use crate::plan::collocation::{Collocation, Grasp, Mode, Setup};
+        use crate::plan::collocation::{Collocation, Setup};
         use crate::robot::Robot;
         let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
         let robot = Robot::load(&root.join("tasks/bench/peer_nao.yaml")).unwrap();
-        let q_init = [
-            1.087419, 0.187506, -1.490980, -1.172975, -0.203603, 1.087681, -0.185713, 1.491916,
-            1.173664, 0.201593,
-        ];
-        let q_goal = [
-            1.108213, -0.195569, -1.637736, -1.245161, 0.206569, 0.879530, -0.631967, 0.948424,
-            0.898343, 0.855849,
-        ];
-        let mut grasp = Grasp::at(&robot, &q_init);
-        grasp.relative_translation = nalgebra::Vector3::new(0.0, 0.10, 0.0);
-        grasp.normal_left = nalgebra::Vector3::new(0.0, -1.0, 0.0);
-        grasp.normal_right = nalgebra::Vector3::new(0.0, 1.0, 0.0);
-        let setup = Setup {
-            nodes: 16,
-            q_init: q_init.to_vec(),
-            q_goal: q_goal.to_vec(),
-            weight_q: vec![1.0; 10],
-            weight_u: vec![100.0; 10],
-            rest_smoothing: false,
-            mode: Mode::Normal,
-            grasp,
-            max_tilt: 0.3,
-            tilt_weight: 0.0,
-            collision_margin: None,
-            collision_activation: 0.03,
-            pad_targets: None,
-            box_centre: None,
-            midpoints: false,
-        };
+        let setup = Setup::peer(&robot, 16);
         let mut p = Collocation::new(&robot, setup);
         let n = p.dim();
         let cost_hess = p.hessian();

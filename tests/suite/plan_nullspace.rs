@@ -4,8 +4,7 @@
 //! same factorisation (the second-order correction), and the structures it
 //! refuses.
 
-use nalgebra::Vector3;
-use padgrip::plan::collocation::{Collocation, Grasp, Mode, Setup};
+use padgrip::plan::collocation::{Collocation, Setup};
 use padgrip::plan::nullspace::{Fallback, NullSpace};
 use padgrip::plan::sqp::{Constraints, Multipliers, Problem, Rows};
 use padgrip::robot::Robot;
@@ -249,39 +248,6 @@ fn structures_the_null_space_solve_refuses() {
     check(&mut ns, &hess, 40, &eq, &a, &b, 1e-9);
 }
 
-/// The peer study's problem (normal mode) at N = 12.
-fn peer_setup(r: &Robot) -> Setup {
-    let q_init = [
-        1.087419, 0.187506, -1.490980, -1.172975, -0.203603, 1.087681, -0.185713, 1.491916,
-        1.173664, 0.201593,
-    ];
-    let q_goal = [
-        1.108213, -0.195569, -1.637736, -1.245161, 0.206569, 0.879530, -0.631967, 0.948424,
-        0.898343, 0.855849,
-    ];
-    let mut grasp = Grasp::at(r, &q_init);
-    grasp.relative_translation = Vector3::new(0.0, 0.10, 0.0);
-    grasp.normal_left = Vector3::new(0.0, -1.0, 0.0);
-    grasp.normal_right = Vector3::new(0.0, 1.0, 0.0);
-    Setup {
-        nodes: 12,
-        q_init: q_init.to_vec(),
-        q_goal: q_goal.to_vec(),
-        weight_q: vec![1.0; 10],
-        weight_u: vec![100.0; 10],
-        rest_smoothing: false,
-        mode: Mode::Normal,
-        grasp,
-        max_tilt: 0.3,
-        tilt_weight: 0.0,
-        collision_margin: None,
-        collision_activation: 0.03,
-        pad_targets: None,
-        box_centre: None,
-        midpoints: false,
-    }
-}
-
 #[test]
 fn null_space_solves_match_a_dense_solve_on_the_peer_problem() {
     // The Newton systems along a pure Newton iteration on the peer
@@ -291,7 +257,7 @@ fn null_space_solves_match_a_dense_solve_on_the_peer_problem() {
     // factorisation. Required: 1e-9 of the largest entry.
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     let robot = Robot::load(&root.join("tasks/bench/peer_nao.yaml")).unwrap();
-    let mut p = Collocation::new(&robot, peer_setup(&robot));
+    let mut p = Collocation::new(&robot, Setup::peer(&robot, 12));
     let n = p.dim();
     let cost_hess = p.hessian();
     let mut x = p.interpolation();
