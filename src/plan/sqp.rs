@@ -2050,21 +2050,29 @@ mod tests {
         assert!((worst.1 - 1.0).abs() < 1e-6);
     }
 
-    /// The peer problem's Newton KKT systems (the first multiplier
-    /// estimate's, with the cost Hessian alone, and those with the exact
-    /// curvature along the SQP's path, ending at the optimum): the envelope
-    /// factorisation's solution against Clarabel's QDLDL on the same
-    /// regularised matrix, same banded order, and both refined solutions'
-    /// residuals on K itself.
-    #[test]
-    fn envelope_kkt_solves_match_qdldl_on_the_peer_problem() {
+    /// A pure Newton iteration on the peer problem at `nodes` nodes (the
+    /// first system with the cost Hessian alone, then with the exact
+    /// curvature at the last multipliers, until the step is below 1e-12,
+    /// at most 8): `step` factors and solves each system, given the
+    /// problem, x, its constraints and gradient, the model Hessian and the
+    /// previous factorisation (for its storage), and returns the step, the
+    /// multipliers and the factorisation. Returns the number of systems.
+    fn peer_newton_walk(
+        nodes: usize,
+        mut step: impl FnMut(
+            &mut crate::plan::collocation::Collocation,
+            &[f64],
+            &Constraints<crate::plan::collocation::Tag>,
+            &[f64],
+            &[(usize, usize, f64)],
+            Option<Kkt>,
+        ) -> (Vec<f64>, Vec<f64>, Kkt),
+    ) -> usize {
         use crate::plan::collocation::{Collocation, Setup};
         use crate::robot::Robot;
-        use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettings};
         let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
         let robot = Robot::load(&root.join("tasks/bench/peer_nao.yaml")).unwrap();
-        let setup = Setup::peer(&robot, 12);
-        let mut p = Collocation::new(&robot, setup);
+        let mut p = Collocation::new(&robot, Setup::peer(&robot, nodes));
         let n = p.dim();
         let cost_hess = p.hessian();
         let mut x = p.interpolation();
@@ -2082,19 +2090,41 @@ mod tests {
                 m.eq.copy_from_slice(z);
                 hess.extend(p.curvature(&x, &con, &m));
             }
+            let (dx, lambda, kkt) = step(&mut p, &x, &con, &grad, &hess, previous.take());
+            systems += 1;
+            x = plus(&x, &dx, 1.0);
+            multipliers = Some(lambda);
+            previous = Some(kkt);
+            if dx.iter().fold(0.0f64, |a, v| a.max(v.abs())) < 1e-12 {
+                break;
+            }
+        }
+        systems
+    }
+
+    /// The peer problem's Newton KKT systems (the first multiplier
+    /// estimate's, with the cost Hessian alone, and those with the exact
+    /// curvature along the SQP's path, ending at the optimum): the envelope
+    /// factorisation's solution against Clarabel's QDLDL on the same
+    /// regularised matrix, same banded order, and both refined solutions'
+    /// residuals on K itself.
+    #[test]
+    fn envelope_kkt_solves_match_qdldl_on_the_peer_problem() {
+        use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettings};
+        let systems = peer_newton_walk(12, |_, _, con, grad, hess, previous| {
+            let n = grad.len();
             // The envelope factorisation, reusing the last one's storage.
-            let mut kkt =
-                Kkt::factor_with(&hess, n, &con, previous.take(), false).expect("factored");
+            let mut kkt = Kkt::factor_with(hess, n, con, previous, false).expect("factored");
             assert_eq!(kkt.path, KktPath::Envelope);
-            let (step, lambda) = kkt.solve(&grad, &con.eq.value).expect("solved");
+            let (step, lambda) = kkt.solve(grad, &con.eq.value).expect("solved");
             // QDLDL on the same regularised matrix and order.
             let (mut ki, mut kj, mut kv) = (Vec::new(), Vec::new(), Vec::new());
-            kkt_triplets(&hess, n, &con, &mut ki, &mut kj, &mut kv);
+            kkt_triplets(hess, n, con, &mut ki, &mut kj, &mut kv);
             let dim = n + con.eq.len();
             let k = csc_from_triplets(dim, &ki, &kj, &kv);
             let settings = QDLDLSettings {
                 Dsigns: Some((0..dim).map(|i| if i < n { 1 } else { -1 }).collect()),
-                perm: Some(banded_order(n, &con)),
+                perm: Some(banded_order(n, con)),
                 ..QDLDLSettings::default()
             };
             let mut ldl = QDLDLFactorisation::new(&k, Some(settings)).unwrap();
@@ -2119,14 +2149,8 @@ mod tests {
                 .zip(&kx)
                 .fold(0.0f64, |a, (r, k)| a.max((r - k).abs()));
             assert!(err <= 1e-12 * rscale, "residual {err}");
-            systems += 1;
-            x = plus(&x, &step, 1.0);
-            multipliers = Some(lambda);
-            previous = Some(kkt);
-            if step.iter().fold(0.0f64, |a, v| a.max(v.abs())) < 1e-12 {
-                break;
-            }
-        }
+            (step, lambda, kkt)
+        });
         assert!(systems >= 4, "{systems} systems");
     }
 
@@ -2165,59 +2189,32 @@ mod tests {
     /// path on the same system, 1e-9 of the largest entry.
     #[test]
     fn null_space_kkt_solves_match_the_envelope_path_on_the_peer_problem() {
-        use crate::plan::collocation::{Collocation, Setup};
-        use crate::robot::Robot;
-        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-        let robot = Robot::load(&root.join("tasks/bench/peer_nao.yaml")).unwrap();
-        let setup = Setup::peer(&robot, 16);
-        let mut p = Collocation::new(&robot, setup);
-        let n = p.dim();
-        let cost_hess = p.hessian();
-        let mut x = p.interpolation();
-        let mut multipliers: Option<Vec<f64>> = None;
-        let mut previous = None;
         let close = |a: &[f64], b: &[f64]| {
             let scale = b.iter().fold(1.0f64, |s, v| s.max(v.abs()));
             a.iter().zip(b).all(|(x, y)| (x - y).abs() <= 1e-9 * scale)
         };
-        let mut systems = 0;
-        for _ in 0..8 {
-            let mut con = Constraints::default();
-            p.constraints(&x, true, &mut con);
-            let mut grad = vec![0.0; n];
-            p.gradient(&x, &mut grad);
-            let mut hess = cost_hess.clone();
-            if let Some(z) = &multipliers {
-                let mut m = Multipliers::zeros(&con);
-                m.eq.copy_from_slice(z);
-                hess.extend(p.curvature(&x, &con, &m));
-            }
-            let mut kkt = Kkt::factor(&hess, n, &con, previous.take()).expect("factored");
+        let systems = peer_newton_walk(16, |p, x, con, grad, hess, previous| {
+            let n = grad.len();
+            let mut kkt = Kkt::factor(hess, n, con, previous).expect("factored");
             assert_eq!((kkt.path, kkt.fallback), (KktPath::NullSpace, None));
-            let mut ldl = Kkt::factor_with(&hess, n, &con, None, false).expect("factored");
+            let mut ldl = Kkt::factor_with(hess, n, con, None, false).expect("factored");
             let (step, lambda) = kkt
-                .solve_or_refactor(&hess, &con, &grad, &con.eq.value)
+                .solve_or_refactor(hess, con, grad, &con.eq.value)
                 .expect("solved");
-            let (want_step, want_lambda) = ldl.solve(&grad, &con.eq.value).expect("solved");
+            let (want_step, want_lambda) = ldl.solve(grad, &con.eq.value).expect("solved");
             assert!(close(&step, &want_step) && close(&lambda, &want_lambda));
             // The second-order correction on the same factorisations.
             let mut trial = Constraints::default();
-            p.constraints(&plus(&x, &step, 1.0), false, &mut trial);
-            let shifted = shift_linearisation(&con, &trial, &step);
+            p.constraints(&plus(x, &step, 1.0), false, &mut trial);
+            let shifted = shift_linearisation(con, &trial, &step);
             let (pc, lc) = kkt
-                .solve_or_refactor(&hess, &con, &grad, &shifted.eq.value)
+                .solve_or_refactor(hess, con, grad, &shifted.eq.value)
                 .expect("solved");
-            let (want_pc, want_lc) = ldl.solve(&grad, &shifted.eq.value).expect("solved");
+            let (want_pc, want_lc) = ldl.solve(grad, &shifted.eq.value).expect("solved");
             assert!(close(&pc, &want_pc) && close(&lc, &want_lc));
             assert_eq!(kkt.path, KktPath::NullSpace);
-            systems += 1;
-            x = plus(&x, &step, 1.0);
-            multipliers = Some(lambda);
-            previous = Some(kkt);
-            if step.iter().fold(0.0f64, |a, v| a.max(v.abs())) < 1e-12 {
-                break;
-            }
-        }
+            (step, lambda, kkt)
+        });
         assert!(systems >= 4, "{systems} systems");
     }
 
