@@ -525,6 +525,19 @@ pub struct Setup {
     pub midpoints: bool,
 }
 
+/// The peer problem's start configuration (the peer's rounded joint values
+/// of `tasks/bench/peer_exp1.yaml`'s `grasp.joints`), in the robot's joint
+/// order: left arm, then right arm.
+pub const PEER_Q_INIT: [f64; 10] = [
+    1.087419, 0.187506, -1.490980, -1.172975, -0.203603, 1.087681, -0.185713, 1.491916, 1.173664,
+    0.201593,
+];
+/// The peer problem's goal configuration (`motion.goal_joints`).
+pub const PEER_Q_GOAL: [f64; 10] = [
+    1.108213, -0.195569, -1.637736, -1.245161, 0.206569, 0.879530, -0.631967, 0.948424, 0.898343,
+    0.855849,
+];
+
 impl Setup {
     /// The peer problem (`tasks/bench/peer_exp1.yaml` as one collocation,
     /// without the planner around it) at `nodes` nodes, for the benchmarks
@@ -533,22 +546,14 @@ impl Setup {
     /// no collision rows, between the peer's rounded end configurations.
     /// `robot` is `tasks/bench/peer_nao.yaml`'s.
     pub fn peer(robot: &Robot, nodes: usize) -> Self {
-        const Q_INIT: [f64; 10] = [
-            1.087419, 0.187506, -1.490980, -1.172975, -0.203603, 1.087681, -0.185713, 1.491916,
-            1.173664, 0.201593,
-        ];
-        const Q_GOAL: [f64; 10] = [
-            1.108213, -0.195569, -1.637736, -1.245161, 0.206569, 0.879530, -0.631967, 0.948424,
-            0.898343, 0.855849,
-        ];
-        let mut grasp = Grasp::at(robot, &Q_INIT);
+        let mut grasp = Grasp::at(robot, &PEER_Q_INIT);
         grasp.relative_translation = Vector3::new(0.0, 0.10, 0.0);
         grasp.normal_left = Vector3::new(0.0, -1.0, 0.0);
         grasp.normal_right = Vector3::new(0.0, 1.0, 0.0);
         Setup {
             nodes,
-            q_init: Q_INIT.to_vec(),
-            q_goal: Q_GOAL.to_vec(),
+            q_init: PEER_Q_INIT.to_vec(),
+            q_goal: PEER_Q_GOAL.to_vec(),
             weight_q: vec![1.0; 10],
             weight_u: vec![100.0; 10],
             rest_smoothing: false,

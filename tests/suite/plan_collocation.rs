@@ -3,7 +3,7 @@
 //! optimal cost.
 
 use nalgebra::Vector3;
-use padgrip::plan::collocation::{Collocation, Grasp, Mode, Setup, Tag};
+use padgrip::plan::collocation::{Collocation, Grasp, Mode, PEER_Q_INIT, Setup, Tag};
 use padgrip::plan::sqp::{self, Constraints, Multipliers, Problem, Status};
 use padgrip::robot::{Robot, Side};
 use rand::{Rng, SeedableRng};
@@ -13,32 +13,18 @@ fn robot(path: &str) -> Robot {
     Robot::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(path)).unwrap()
 }
 
-const Q_INIT: [f64; 10] = [
-    1.087419, 0.187506, -1.490980, -1.172975, -0.203603, 1.087681, -0.185713, 1.491916, 1.173664,
-    0.201593,
-];
-const Q_GOAL: [f64; 10] = [
-    1.108213, -0.195569, -1.637736, -1.245161, 0.206569, 0.879530, -0.631967, 0.948424, 0.898343,
-    0.855849,
-];
+const Q_INIT: [f64; 10] = PEER_Q_INIT;
 
+/// The peer problem's collocation with the grasp at Q_INIT as it is (no
+/// override of its references), `mode`, the tilt cost and `collision`.
 fn setup(r: &Robot, nodes: usize, mode: Mode, collision: Option<f64>) -> Setup {
     Setup {
-        nodes,
-        q_init: Q_INIT.to_vec(),
-        q_goal: Q_GOAL.to_vec(),
-        weight_q: vec![1.0; 10],
-        weight_u: vec![100.0; 10],
-        rest_smoothing: false,
         mode,
         grasp: Grasp::at(r, &Q_INIT),
-        max_tilt: 0.3,
         tilt_weight: 1.0,
         collision_margin: collision,
         collision_activation: 1.0,
-        pad_targets: None,
-        box_centre: None,
-        midpoints: false,
+        ..Setup::peer(r, nodes)
     }
 }
 
