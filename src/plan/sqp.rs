@@ -1676,6 +1676,16 @@ impl<T: Copy> State<T> {
         let radius = self.radius;
         let Some((t, alpha)) = self.accepted_trial(problem, lin, &step, settings) else {
             progress(&info(lin.merit, lin.cost, violation, radius, false, 1.0));
+            // A feasible point where even the model promises less than
+            // `min_approx_improve_frac` of the merit, and the truth did not
+            // deliver it: converged to round-off (the test an accepted
+            // step gets). Smaller trust regions would only be rejected in
+            // turn, each a Clarabel QP.
+            if violation <= settings.constraint_tol
+                && model_improve <= settings.min_approx_improve_frac * lin.merit.abs().max(1e-12)
+            {
+                return Some(Search::Stationary);
+            }
             return None;
         };
         let size = alpha * step_max;

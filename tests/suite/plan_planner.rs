@@ -107,6 +107,54 @@ fn a_leg_back_to_an_earlier_box_position_starts_its_inverse_kinematics_there() {
 }
 
 #[test]
+fn a_converged_leg_stops_when_its_last_newton_step_is_rejected() {
+    // A random rigid task (scripts/random_task_qps.py, seed 2, draw 12)
+    // whose collocation reaches violation 5e-16 in 5 Newton steps; the
+    // sixth step's model promises 1.2e-12 of a merit of 1.89 (just above
+    // the absolute `min_model_improve`) and is rejected by round-off. That
+    // point is converged: the solve ends there instead of shrinking the
+    // trust region through six rejected Clarabel QPs (12 collocation QPs
+    // and ~80 ms before).
+    let dir = crate::support::tempdir().unwrap();
+    let task = dir.path().join("random12.yaml");
+    std::fs::write(
+        &task,
+        format!(
+            "robot: {}
+box: {{mass: 0.073, size: [0.10, 0.10, 0.10], mu: 0.8}}
+\
+             grasp: {{box_pose: {{position: [0.1753, 0.0217, 0.0323], rpy_deg: [0.0, 0.0, -0.54]}}}}
+\
+             motion: {{goal: {{translation: [-0.0147, -0.0318, -0.0031]}}}}
+nodes: 20
+\
+             constraints: {{mode: rigid}}
+force: {{initial: 2.0}}
+",
+            root().join("robots/nao.yaml").display()
+        ),
+    )
+    .unwrap();
+    let t = task::load(&task).unwrap();
+    let robot = Robot::load(&t.robot_path()).unwrap();
+    let p = planner::plan(&t, &robot, &Options { timings: true }, |_| {}).unwrap();
+    assert_eq!(p.solver.status, padgrip::plan::sqp::Status::Converged);
+    assert!(
+        p.solver.max_violation <= 1e-12,
+        "{}",
+        p.solver.max_violation
+    );
+    let run = p.run.as_ref().expect("--timings records the stages");
+    let leg = run
+        .stages
+        .iter()
+        .find(|s| s.stage == "leg 1: collocation")
+        .and_then(|s| s.qps)
+        .expect("leg 1");
+    assert!(leg <= 7, "{leg} collocation QPs");
+}
+
+#[test]
 fn experiment2_reference_steps_up_and_down_with_the_moment() {
     // The box pitches as it is lifted, its CoM lever arm about the pads grows
     // and shrinks again: the per-segment reference must rise above the
