@@ -244,7 +244,8 @@ pub struct Settings {
     pub min_model_improve: f64,
     /// Converged (once feasible) when an accepted step improves the merit by
     /// less than this fraction (1e-7: the cost is then settled far below
-    /// 1e-5 relative, as the improvements shrink quadratically).
+    /// 1e-5 relative, as the improvements shrink quadratically), or when a
+    /// rejected step's model promised less than it.
     pub min_approx_improve_frac: f64,
     /// Converged when the step's largest component is below this (1e-9).
     pub min_step: f64,
