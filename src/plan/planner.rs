@@ -185,11 +185,10 @@ fn solve_ik(
     setup: Setup,
     robot: &Robot,
     settings: &sqp::Settings,
-    x0: Option<&[f64]>,
+    x0: &[f64],
 ) -> (Vec<f64>, sqp::Outcome<Tag>) {
     let mut p = Collocation::new(robot, setup);
-    let x0 = x0.map_or_else(|| p.setup.q_init.clone(), |x| x.to_vec());
-    let out = sqp::solve(&mut p, &x0, settings, |_| {});
+    let out = sqp::solve(&mut p, x0, settings, |_| {});
     (out.x.clone(), out)
 }
 
@@ -435,7 +434,7 @@ fn start_ik(
     grasp.normal_right = normals[1];
     let mut setup = ik_setup(task, robot, &robot.home, Mode::Grasp, grasp);
     setup.pad_targets = Some(pads);
-    let (q, out) = solve_ik(setup, robot, &task.solver, None);
+    let (q, out) = solve_ik(setup, robot, &task.solver, &robot.home);
     if out.status != Status::Converged || out.max_violation > IK_TOL {
         let (f, _, v) =
             worst(&out.violations).unwrap_or((Family::LeftPosition, 1, out.max_violation));
@@ -497,8 +496,9 @@ struct Planner<'a> {
     /// QP solves so far.
     iterations: usize,
     watch: Stopwatch,
-    /// The configurations solved so far: the start, then each leg's goal.
-    solved: Vec<Vec<f64>>,
+    /// The configurations solved so far (the start, then each leg's goal)
+    /// with their box centres.
+    solved: Vec<(Vec<f64>, Vector3<f64>)>,
 }
 
 impl<'a> Planner<'a> {
@@ -526,7 +526,7 @@ impl<'a> Planner<'a> {
             weights,
             iterations: 0,
             watch,
-            solved: vec![q_start.to_vec()],
+            solved: vec![(q_start.to_vec(), pad_midpoint(robot, q_start))],
         }
     }
 
@@ -575,7 +575,8 @@ impl<'a> Planner<'a> {
                 waypoints.len(),
                 self.task.nodes
             )));
-            self.solved.push(q_goal.clone());
+            self.solved
+                .push((q_goal.clone(), pad_midpoint(self.robot, &q_goal)));
             self.solve_leg(leg, waypoint, q_goal, &mut trajectory, progress)?;
         }
         Ok(trajectory)
@@ -664,7 +665,7 @@ impl<'a> Planner<'a> {
     fn ik_start(&self, c: &Vector3<f64>) -> Option<&[f64]> {
         self.solved
             .iter()
-            .map(|q| ((pad_midpoint(self.robot, q) - c).norm(), q))
+            .map(|(q, centre)| ((centre - c).norm(), q))
             .filter(|(d, _)| *d <= IK_REVISIT)
             .min_by(|a, b| a.0.total_cmp(&b.0))
             .map(|(_, q)| q.as_slice())
@@ -680,8 +681,8 @@ impl<'a> Planner<'a> {
     ) -> Result<Vec<f64>, Error> {
         let mut setup = ik_setup(self.task, self.robot, q_prev, self.mode, self.grasp.clone());
         setup.box_centre = Some((*c, 1.0));
-        let x0 = self.ik_start(c).unwrap_or(q_prev).to_vec();
-        let (q, out) = solve_ik(setup, self.robot, &self.task.solver, Some(&x0));
+        let x0 = self.ik_start(c).unwrap_or(q_prev);
+        let (q, out) = solve_ik(setup, self.robot, &self.task.solver, x0);
         self.iterations += out.iterations;
         if out.status != Status::Converged || out.max_violation > IK_TOL {
             let (f, _, v) =
