@@ -1675,6 +1675,9 @@ impl<T: Copy> State<T> {
             newton: from_newton,
         };
         let radius = self.radius;
+        // An improvement below `min_approx_improve_frac` of the merit.
+        let settled = settings.min_approx_improve_frac * lin.merit.abs().max(1e-12);
+        let negligible = |gain: f64| gain <= settled;
         let Some((t, alpha)) = self.accepted_trial(problem, lin, &step, settings) else {
             progress(&info(lin.merit, lin.cost, violation, radius, false, 1.0));
             // A feasible point where even the model promises less than
@@ -1682,9 +1685,7 @@ impl<T: Copy> State<T> {
             // deliver it: converged to round-off (the test an accepted
             // step gets). Smaller trust regions would only be rejected in
             // turn, each a Clarabel QP.
-            if violation <= settings.constraint_tol
-                && model_improve <= settings.min_approx_improve_frac * lin.merit.abs().max(1e-12)
-            {
+            if violation <= settings.constraint_tol && negligible(model_improve) {
                 return Some(Search::Stationary);
             }
             return None;
@@ -1698,9 +1699,8 @@ impl<T: Copy> State<T> {
             true,
             alpha,
         ));
-        let improved = lin.merit - t.merit
-            > settings.min_approx_improve_frac * lin.merit.abs().max(1e-12)
-            || t.con.max_violation() > settings.constraint_tol;
+        let improved =
+            !negligible(lin.merit - t.merit) || t.con.max_violation() > settings.constraint_tol;
         if !c.inside {
             self.radius = self.radius.max(size);
         }
