@@ -259,11 +259,10 @@ impl Plan {
     /// before the closing brace, exactly as serde_json's pretty printer
     /// writes it (a test compares the two).
     pub fn to_json(&self) -> String {
-        let body = self.body_json();
-        let digest = crate::digest::sha256_hex(body.as_bytes());
-        let close = body.rfind("\n}").expect("a JSON object ends with a brace");
-        let mut s = String::with_capacity(body.len() + 100);
-        s.push_str(&body[..close]);
+        let mut s = self.body_json();
+        let digest = crate::digest::sha256_hex(s.as_bytes());
+        let close = s.rfind("\n}").expect("a JSON object ends with a brace");
+        s.truncate(close);
         s.push_str(",\n  \"body_sha256\": \"");
         s.push_str(&digest);
         s.push_str("\"\n}\n");
@@ -272,12 +271,19 @@ impl Plan {
 
     /// The plan's canonical JSON without its seal.
     fn body_json(&self) -> String {
+        // A node is ~1.25 kB of pretty JSON, a segment ~0.35 kB, the rest
+        // ~2 kB: one allocation of about the right size instead of a dozen
+        // doublings, each copying what was written.
+        let estimate = 4096 + 1300 * self.nodes.len() + 400 * self.segments.len();
+        let mut out = Vec::with_capacity(estimate);
         if self.body_sha256.is_none() {
-            return serde_json::to_string_pretty(self).expect("plans serialise");
+            serde_json::to_writer_pretty(&mut out, self).expect("plans serialise");
+        } else {
+            let mut body = self.clone();
+            body.body_sha256 = None;
+            serde_json::to_writer_pretty(&mut out, &body).expect("plans serialise");
         }
-        let mut body = self.clone();
-        body.body_sha256 = None;
-        serde_json::to_string_pretty(&body).expect("plans serialise")
+        String::from_utf8(out).expect("serde_json writes UTF-8")
     }
 
     /// SHA-256 (hex) of the canonical JSON of the plan without its seal.

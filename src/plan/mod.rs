@@ -2,6 +2,7 @@
 //! holding a box, solved by trust-region SQP on Clarabel.
 
 mod banded;
+mod checks;
 pub mod collocation;
 pub mod diff;
 pub mod file;

@@ -3,19 +3,14 @@
 //! between-node checks, per-segment grip-force references, time
 //! parameterisation.
 
-use nalgebra::{Isometry3, Rotation3, Translation3, UnitQuaternion, Vector2, Vector3};
+use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 
+use super::checks::{self, BoxFrame};
 use super::collocation::{Collocation, Constraints, Family, Grasp, Mode, Setup, Site, Tag};
 use super::file::{self, BoxInfo, FamilyViolation, Input, Inputs, Plan, Pose, SolverReport};
 use super::sqp::{self, IterationInfo, Status};
-use crate::contact::Twist;
-use crate::contact::grasp::{
-    self, ExactEnvelope, GRAVITY, GraspInput, GraspRequirement, GraspSettings, PadContact, Prepared,
-};
-use crate::contact::rules::Method;
-use crate::robot::collision::Coherence;
 use crate::robot::{Robot, Side};
-use crate::task::{ForceMethod, LoadedTask, Task};
+use crate::task::{LoadedTask, Task};
 
 /// Why planning could not start or finish.
 #[derive(Debug, thiserror::Error)]
@@ -313,8 +308,8 @@ fn pad_midpoint(robot: &Robot, q: &[f64]) -> Vector3<f64> {
 
 /// Plan a loaded task on its robot: the stages [`start`], [`waypoints`],
 /// [`Planner::solve_legs`] (inverse kinematics of each leg's end, then its
-/// collocation), [`SegmentChecker`] (exact collision, between-node and
-/// force checks), [`time_segments`] and [`assemble`].
+/// collocation), [`checks::check_segments`] (exact collision, between-node
+/// and force checks), [`time_segments`] and [`assemble`].
 pub fn plan(
     task_file: &LoadedTask,
     robot: &Robot,
@@ -334,10 +329,13 @@ pub fn plan(
 
     progress(Event::Stage("exact collision and between-node checks"));
     let checker_setup = planner.leg_setup(start.q.clone(), trajectory.goal.clone());
-    let mut checker = SegmentChecker::new(task, robot, checker_setup, &start);
-    let mut segments = (0..trajectory.nodes.len() - 1)
-        .map(|k| checker.check(k, &trajectory.nodes[k], &trajectory.nodes[k + 1]))
-        .collect::<Result<Vec<_>, _>>()?;
+    let mut segments = checks::check_segments(
+        task,
+        robot,
+        &checker_setup,
+        start.frame(),
+        &trajectory.nodes,
+    )?;
     let times = time_segments(task, robot, &trajectory.nodes);
     let mut watch = planner.watch;
     watch.lap("checks and force references".into(), None);
@@ -386,6 +384,16 @@ struct Start {
     rot_left: UnitQuaternion<f64>,
     /// The box's orientation (identity when the task gives joints).
     rot_box: UnitQuaternion<f64>,
+}
+
+impl Start {
+    /// The orientations a configuration's box pose follows.
+    fn frame(&self) -> BoxFrame {
+        BoxFrame {
+            rot_left: self.rot_left,
+            rot_box: self.rot_box,
+        }
+    }
 }
 
 /// Stage 1: the start configuration, given as joints or found by inverse
@@ -800,282 +808,6 @@ impl<'a> Planner<'a> {
     }
 }
 
-/// Stage 4: the exact checks of every segment at `force.steps`
-/// interpolated configurations: collision, the grasp rows between the
-/// nodes, and the grip-force requirement. One evaluation per
-/// configuration: a segment's end (s = 1, the next node exactly) is the
-/// next segment's start, and the exact minima's twists warm-start the
-/// next requirement.
-struct SegmentChecker<'a> {
-    task: &'a Task,
-    robot: &'a Robot,
-    /// The legs' rows without the collision rows (checked exactly here).
-    rows: Collocation<'a>,
-    /// The pairs' lower bounds carried from sample to sample (see
-    /// [`crate::robot::collision::CollisionModel::closest_distance`]).
-    coherence: Coherence,
-    grasp: GraspSettings,
-    /// The start's left pad and box orientations (the box pose at a
-    /// configuration follows the left pad).
-    rot_left: UnitQuaternion<f64>,
-    rot_box: UnitQuaternion<f64>,
-    c: Constraints,
-    /// The last finished sample's slip twists.
-    warm: [Option<Twist>; 2],
-    /// The finished minima's envelope (see [`ExactEnvelope`]).
-    envelope: ExactEnvelope,
-    /// The last segment's end sample.
-    previous: Option<Sample>,
-}
-
-impl<'a> SegmentChecker<'a> {
-    fn new(task: &'a Task, robot: &'a Robot, setup: Setup, start: &Start) -> Self {
-        let grasp = GraspSettings {
-            mu: task.box_.mu,
-            radius: robot.pad.radius,
-            safety_factor: task.force.safety_factor,
-            mu_margin: task.force.mu_margin,
-            max_misalignment_deg: 2.0 * task.box_.side_tilt_deg.abs()
-                + 2.0 * task.constraints.max_tilt_deg
-                + 10.0,
-            ..GraspSettings::default()
-        };
-        let setup = Setup {
-            collision_margin: None,
-            ..setup
-        };
-        Self {
-            task,
-            robot,
-            rows: Collocation::new(robot, setup),
-            coherence: robot.collision.coherence(&robot.tree, &robot.kin),
-            grasp,
-            rot_left: start.rot_left,
-            rot_box: start.rot_box,
-            c: Constraints::default(),
-            warm: [None, None],
-            envelope: ExactEnvelope::new(),
-            previous: None,
-        }
-    }
-
-    /// Segment k, from configuration `a` to `b`.
-    ///
-    /// The geometric checks and the closed-form (paper) force run at every
-    /// sample. The exact minima run only at the samples whose upper bound
-    /// (see [`SegmentChecker::exact_maximum`]) exceeds the segment's largest
-    /// exact squeeze found by more than `BOUND_TOLERANCE`: the segment's
-    /// maximum is the one from minimising at every sample, or below it by
-    /// at most that tolerance.
-    fn check(&mut self, k: usize, a: &[f64], b: &[f64]) -> Result<file::Segment, Error> {
-        let steps = self.task.force.steps.max(1);
-        let mut min_d = f64::INFINITY;
-        let mut worst_v = 0.0f64;
-        let mut worst_f = String::new();
-        let mut req_paper = 0.0f64;
-        let mut samples: Vec<Sample> = Vec::with_capacity(steps + 1);
-        for s in 0..=steps {
-            let sample = match self.previous.take() {
-                Some(p) if s == 0 => p,
-                _ => {
-                    let q: Vec<f64> = if s == steps {
-                        b.to_vec()
-                    } else {
-                        let t = s as f64 / steps as f64;
-                        a.iter().zip(b).map(|(x, y)| x + (y - x) * t).collect()
-                    };
-                    self.sample(k, &q, s == 0 || s == steps, min_d)?
-                }
-            };
-            min_d = min_d.min(sample.min_d);
-            if let (v, Some(f)) = sample.worst
-                && v > worst_v
-            {
-                worst_v = v;
-                worst_f = f.to_string();
-            }
-            req_paper = req_paper.max(sample.paper);
-            samples.push(sample);
-        }
-        if min_d < 0.0 {
-            return Err(Error::Failed(format!(
-                "exact collision check: the checked pairs penetrate by {:.1} mm between nodes {} and {}",
-                -min_d * 1e3,
-                k + 1,
-                k + 2
-            )));
-        }
-        let req_exact = self.exact_maximum(k, &mut samples)?;
-        self.previous = samples.pop();
-        let method_req = match self.task.force.method {
-            ForceMethod::Exact => req_exact,
-            ForceMethod::Paper => req_paper,
-        };
-        Ok(file::Segment {
-            from: k,
-            to: k + 1,
-            force_reference: method_req.max(self.task.force.initial),
-            force_exact: req_exact,
-            force_paper: req_paper,
-            grasp_violation: worst_v,
-            grasp_violation_family: worst_f,
-            min_distance: min_d.is_finite().then_some(min_d),
-            // Filled from the nodes' pad poses by `twist::apply`.
-            pad_twist_deg: None,
-        })
-    }
-
-    /// The largest exact squeeze force over segment k's samples, minimising
-    /// (largest bound first) every sample whose bound exceeds the largest
-    /// found in the segment by more than `BOUND_TOLERANCE`. A sample's bound
-    /// is the smaller of the plan's envelope of finished minima
-    /// ([`ExactEnvelope::squeeze_bound`]) and, between two finished samples
-    /// of the segment, [`Prepared::squeeze_exact_bound`]; a sample with
-    /// neither is minimised, the one with the largest torsion ratio first
-    /// (it extends the envelope furthest). Minima are warm-started from the
-    /// nearest finished sample of the segment (the last finished one
-    /// before the segment when there is none).
-    fn exact_maximum(&mut self, k: usize, samples: &mut [Sample]) -> Result<f64, Error> {
-        let n = samples.len() - 1;
-        let exact = |s: &Sample| s.req.as_ref().map(|r| r.squeeze.exact);
-        let mut best = exact(&samples[0]).unwrap_or(0.0);
-        loop {
-            // The unfinished sample with the largest (bound, torsion ratio).
-            let mut pick: Option<(f64, f64, usize)> = None;
-            for j in 0..=n {
-                if samples[j].req.is_some() {
-                    continue;
-                }
-                let mut bound = self
-                    .envelope
-                    .squeeze_bound(&samples[j].prep)
-                    .unwrap_or(f64::INFINITY);
-                let left = (0..j).rev().find(|&i| samples[i].req.is_some());
-                let right = (j + 1..=n).find(|&i| samples[i].req.is_some());
-                if let (Some(l), Some(r)) = (left, right) {
-                    let lambda = (r - j) as f64 / (r - l) as f64;
-                    let (sl, sr) = (&samples[l], &samples[r]);
-                    if let Some(b) = samples[j].prep.squeeze_exact_bound(
-                        (&sl.prep, sl.req.as_ref().expect("finished")),
-                        (&sr.prep, sr.req.as_ref().expect("finished")),
-                        lambda,
-                    ) {
-                        bound = bound.min(b);
-                    }
-                }
-                if bound > best * (1.0 + BOUND_TOLERANCE) {
-                    let rho = ExactEnvelope::torsion_ratio(&samples[j].prep);
-                    if pick.is_none_or(|(b, r, _)| bound > b || (bound == b && rho > r)) {
-                        pick = Some((bound, rho, j));
-                    }
-                }
-            }
-            let Some((_, _, j)) = pick else {
-                return Ok(best);
-            };
-            let near = (0..=n)
-                .filter(|&i| samples[i].req.is_some())
-                .min_by_key(|&i| i.abs_diff(j));
-            let warm = near.map_or(self.warm, |i| samples[i].warm());
-            self.finish(k, &mut samples[j], warm)?;
-            let s = &samples[j];
-            self.envelope
-                .add(&s.prep, s.req.as_ref().expect("finished"));
-            self.warm = s.warm();
-            best = best.max(exact(s).unwrap_or(0.0));
-        }
-    }
-
-    /// The exact minima of a sample (once).
-    fn finish(
-        &mut self,
-        k: usize,
-        sample: &mut Sample,
-        warm: [Option<Twist>; 2],
-    ) -> Result<(), Error> {
-        if sample.req.is_none() {
-            let r = sample.prep.finish(&self.grasp, warm).map_err(|e| {
-                Error::Failed(format!("segment {}: grip-force requirement: {e}", k + 1))
-            })?;
-            sample.req = Some(r);
-        }
-        Ok(())
-    }
-
-    /// The checks at configuration q of segment k: at a node (`node`) the
-    /// smallest distance over all pairs; between them only a distance below
-    /// `segment_min` (the segment's smallest so far) matters. The exact
-    /// minima are left to [`SegmentChecker::exact_maximum`].
-    fn sample(
-        &mut self,
-        k: usize,
-        q: &[f64],
-        node: bool,
-        segment_min: f64,
-    ) -> Result<Sample, Error> {
-        let (task, robot) = (self.task, self.robot);
-        self.c.clear();
-        // node_rows evaluates the kinematics: reused below.
-        self.rows.node_rows(q, 1, 0, false, &mut self.c);
-        let ws = self.rows.workspace();
-        let mut min_d = f64::INFINITY;
-        if task.constraints.collision {
-            let above = if node { f64::INFINITY } else { segment_min };
-            min_d = robot
-                .collision
-                .closest_distance(&ws.frames, q, above, &mut self.coherence);
-        }
-        let mut worst = (0.0, None);
-        for (tag, v) in self.c.violations() {
-            if v > worst.0 {
-                worst = (v, Some(tag.family));
-            }
-        }
-        // Force requirement at this configuration (CoP centred).
-        let pl = robot.pad_pose(ws, Side::Left);
-        let pr = robot.pad_pose(ws, Side::Right);
-        let box_pose = box_pose_at(&pl, &pr, &self.rot_left, &self.rot_box);
-        let com = box_pose * nalgebra::Point3::from(vec3(task.box_.com_offset));
-        let input = GraspInput {
-            mass: task.box_.mass,
-            com: com.coords,
-            gravity: GRAVITY,
-            pads: [
-                PadContact {
-                    pose: pl,
-                    cop: Vector2::zeros(),
-                },
-                PadContact {
-                    pose: pr,
-                    cop: Vector2::zeros(),
-                },
-            ],
-        };
-        let prep = grasp::prepare(&input, &self.grasp).map_err(|e| {
-            Error::Failed(format!("segment {}: grip-force requirement: {e}", k + 1))
-        })?;
-        let paper = prep
-            .rule_squeeze(Method::CopLine)
-            .or_else(|| prep.rule_squeeze(Method::UniformLine))
-            .unwrap_or(f64::NAN);
-        Ok(Sample {
-            min_d,
-            worst,
-            paper,
-            prep,
-            req: None,
-        })
-    }
-}
-
-/// Relative tolerance of the exact-force bounds: a sample is left
-/// unminimised when its bound is at most the segment's largest exact
-/// squeeze found times (1 + this), so `force_exact` is the maximum over all
-/// samples or below it by at most this fraction (plus the minima's own
-/// error, ~1e-12). Without it, segments whose samples agree to ~1e-11 N
-/// (most of the peer problem at N = 80) could never skip a sample.
-const BOUND_TOLERANCE: f64 = 1e-9;
-
 /// Stage 5: the node times, s: each segment as long as its slowest joint
 /// needs at the speed fraction, never shorter than `min_segment_time`.
 fn time_segments(task: &Task, robot: &Robot, nodes: &[Vec<f64>]) -> Vec<f64> {
@@ -1105,7 +837,7 @@ fn plan_nodes(robot: &Robot, nodes: &[Vec<f64>], times: &[f64], start: &Start) -
                 q: q.clone(),
                 left_pad: Pose::from_isometry(&pl),
                 right_pad: Pose::from_isometry(&pr),
-                box_: Pose::from_isometry(&box_pose_at(&pl, &pr, &start.rot_left, &start.rot_box)),
+                box_: Pose::from_isometry(&start.frame().box_pose(&pl, &pr)),
             }
         })
         .collect()
@@ -1185,41 +917,4 @@ impl Stopwatch {
         });
         self.last = now;
     }
-}
-
-/// The checks at one interpolated configuration.
-struct Sample {
-    /// Smallest signed distance of the checked pairs (∞ when unchecked).
-    min_d: f64,
-    /// Largest grasp-row violation and its family.
-    worst: (f64, Option<Family>),
-    /// Squeeze force required by the paper's line.
-    paper: f64,
-    /// The grip-force requirement up to its exact minima, and with them
-    /// once computed.
-    prep: Prepared,
-    req: Option<GraspRequirement>,
-}
-
-impl Sample {
-    /// The exact minima's slip twists, to warm-start the next minima.
-    fn warm(&self) -> [Option<Twist>; 2] {
-        match &self.req {
-            Some(r) => [Some(r.pads[0].exact.twist), Some(r.pads[1].exact.twist)],
-            None => [None, None],
-        }
-    }
-}
-
-/// The box pose at a configuration: centred between the pads, rotating with
-/// the left pad from its start orientation.
-fn box_pose_at(
-    pl: &Isometry3<f64>,
-    pr: &Isometry3<f64>,
-    rot_l0: &UnitQuaternion<f64>,
-    box_rot0: &UnitQuaternion<f64>,
-) -> Isometry3<f64> {
-    let c = (pl.translation.vector + pr.translation.vector) * 0.5;
-    let r = pl.rotation * rot_l0.inverse() * box_rot0;
-    Isometry3::from_parts(Translation3::from(c), r)
 }
