@@ -122,7 +122,7 @@ fn print_summary(plan: &crate::plan::file::Plan, output: &Path, elapsed: std::ti
         "collision not checked".to_string()
     };
     println!(
-        "{}: {} in {} QPs, {:.1} ms; {} nodes over {:.2} s; cost {:.6}; node violation {:.1e}",
+        "{}: {} in {} QPs, {:.2} ms; {} nodes over {:.2} s; cost {:.6}; node violation {:.1e}",
         output.display(),
         plan.solver.status,
         plan.solver.iterations,

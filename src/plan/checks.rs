@@ -285,7 +285,7 @@ impl<'s, 'a> Maxima<'s, 'a> {
         let task = self.shared.task;
         let mut min_d = f64::INFINITY;
         let mut worst_v = 0.0f64;
-        let mut worst_f = String::new();
+        let mut worst_f = None;
         let mut req_paper = 0.0f64;
         for sample in samples.iter() {
             min_d = min_d.min(sample.min_d);
@@ -293,7 +293,7 @@ impl<'s, 'a> Maxima<'s, 'a> {
                 && v > worst_v
             {
                 worst_v = v;
-                worst_f = f.to_string();
+                worst_f = Some(f);
             }
             req_paper = req_paper.max(sample.paper);
         }
@@ -317,7 +317,7 @@ impl<'s, 'a> Maxima<'s, 'a> {
             force_exact: req_exact,
             force_paper: req_paper,
             grasp_violation: worst_v,
-            grasp_violation_family: worst_f,
+            grasp_violation_family: worst_f.map_or_else(String::new, |f| f.to_string()),
             min_distance: min_d.is_finite().then_some(min_d),
             // Filled from the nodes' pad poses by `twist::apply`.
             pad_twist_deg: None,
