@@ -214,6 +214,38 @@ impl Multipliers {
             cone: con.cones.iter().map(|c| vec![0.0; c.rows.len()]).collect(),
         }
     }
+
+    /// Fit these multipliers (the last step's, one per row of the
+    /// linearisation it was found at) to the rows of `con` (the next
+    /// linearisation's): false when the equality rows are not as many
+    /// (positions no longer name the same rows: no curvature). An
+    /// inequality family or the cones whose rows are not as many (collision
+    /// rows that came within their activation distance or left it) get
+    /// zero multipliers: exactly the multipliers of those rows after a
+    /// Newton step (it keeps the equalities only, so its inequality and
+    /// cone multipliers are zero); after a trust-region QP only those
+    /// rows' curvature is left out. Until round 6 any such change dropped
+    /// the whole curvature for that linearisation (a Gauss–Newton step,
+    /// linear convergence: the collocation's 2e-5 → 1e-6 step on exp1).
+    fn fit<T>(&mut self, con: &Constraints<T>) -> bool {
+        if self.eq.len() != con.eq.len() {
+            return false;
+        }
+        if self.ineq.len() != con.ineq.len() {
+            self.ineq.clear();
+            self.ineq.resize(con.ineq.len(), 0.0);
+        }
+        let same_cones = self.cone.len() == con.cones.len()
+            && self
+                .cone
+                .iter()
+                .zip(&con.cones)
+                .all(|(m, c)| m.len() == c.rows.len());
+        if !same_cones {
+            self.cone = con.cones.iter().map(|c| vec![0.0; c.rows.len()]).collect();
+        }
+        true
+    }
 }
 
 /// SQP settings (TrajOpt's defaults where they exist).
@@ -1376,10 +1408,8 @@ impl<T: Copy> State<T> {
         }
         self.hess.clear();
         self.hess.extend_from_slice(&self.cost_hess);
-        if let Some(m) = &self.multipliers
-            && m.eq.len() == self.con.eq.len()
-            && m.ineq.len() == self.con.ineq.len()
-            && m.cone.len() == self.con.cones.len()
+        if let Some(m) = &mut self.multipliers
+            && m.fit(&self.con)
         {
             self.hess.extend(problem.curvature(&self.x, &self.con, m));
         }
@@ -1929,6 +1959,90 @@ mod tests {
         );
         assert!((out.cost - (s - 1.0).powi(2)).abs() < 1e-10);
         assert!(out.max_violation <= 1e-8);
+    }
+
+    /// [`Circle`] with an inequality row far from binding (x ≤ 9) that is
+    /// only part of the problem once y < `below` (as a collision row within
+    /// its activation distance): its multiplier is zero, so the solve must
+    /// be the circle's step for step.
+    struct AppearingRow {
+        below: f64,
+    }
+    impl Problem for AppearingRow {
+        type Tag = &'static str;
+        fn dim(&self) -> usize {
+            2
+        }
+        fn hessian(&self) -> Vec<(usize, usize, f64)> {
+            Circle.hessian()
+        }
+        fn cost(&mut self, x: &[f64]) -> f64 {
+            Circle.cost(x)
+        }
+        fn gradient(&mut self, x: &[f64], g: &mut [f64]) {
+            Circle.gradient(x, g)
+        }
+        fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+            Circle.bounds()
+        }
+        fn constraints(&mut self, x: &[f64], jac: bool, out: &mut Constraints<&'static str>) {
+            Circle.constraints(x, jac, out);
+            if x[1] < self.below {
+                out.ineq.push(x[0] - 9.0, "far", [(0, 1.0)]);
+            }
+        }
+        fn curvature(
+            &mut self,
+            x: &[f64],
+            con: &Constraints<&'static str>,
+            m: &Multipliers,
+        ) -> Vec<(usize, usize, f64)> {
+            Circle.curvature(x, con, m)
+        }
+    }
+
+    #[test]
+    fn a_row_that_appears_keeps_the_curvature() {
+        // Until round 6 the iteration at which the row appeared had no
+        // curvature at all (the multipliers did not match the rows): a
+        // different, Gauss–Newton step there.
+        let settings = Settings::default();
+        let start = [0.85, 0.53];
+        let plain = solve(&mut Circle, &start, &settings, |_| {});
+        assert_eq!(plain.status, Status::Converged);
+        // The row appears after the first step (y falls below 0.5 there).
+        let mut appearing = AppearingRow { below: 0.5 };
+        let out = solve(&mut appearing, &start, &settings, |_| {});
+        assert_eq!(out.status, Status::Converged);
+        assert_eq!(out.violations.len(), 2, "{:?}", out.violations);
+        // The same steps, to the round-off of Clarabel's QPs with one
+        // more (inactive) row.
+        assert_eq!(out.iterations, plain.iterations);
+        assert!(
+            (out.x[0] - plain.x[0]).abs() < 1e-12 && (out.x[1] - plain.x[1]).abs() < 1e-12,
+            "{:?} {:?}",
+            out.x,
+            plain.x
+        );
+    }
+
+    #[test]
+    fn multipliers_fit_changed_rows() {
+        let mut con = Constraints::<&str>::default();
+        con.eq.push(0.0, "h", [(0, 1.0)]);
+        con.ineq.push(-1.0, "g", [(0, 1.0)]);
+        let mut m = Multipliers {
+            eq: vec![2.0],
+            ineq: vec![],
+            cone: vec![],
+        };
+        assert!(m.fit(&con));
+        assert_eq!(
+            (m.eq.as_slice(), m.ineq.as_slice()),
+            (&[2.0][..], &[0.0][..])
+        );
+        con.eq.push(0.0, "h", [(0, 1.0)]);
+        assert!(!m.fit(&con));
     }
 
     /// min x² + y² s.t. x + y ≥ 1 (g = 1 − x − y ≤ 0), y ≤ 0.2 by bound:
