@@ -841,6 +841,23 @@ enum KktPath {
 /// Static regularisation of the KKT system's lower-right block.
 const KKT_DELTA: f64 = 1e-9;
 
+/// Second-order corrections of one Newton step at most (IPOPT's
+/// `max_soc`).
+const MAX_CORRECTIONS: usize = 4;
+
+/// A further correction is made only when the last one reduced the largest
+/// violation by at least this factor (IPOPT's `kappa_soc`).
+const CORRECTION_DECREASE: f64 = 0.99;
+
+/// An accepted full Newton step is corrected as well (and the better point
+/// taken) when its trial point keeps more than this fraction of the largest
+/// violation: the linearisation's error, quadratic in the step, is then as
+/// large as the violation it removed (exp1's collocation legs: 1.5e-2 →
+/// 1.1e-2 after the first step of 0.12 rad; corrected, 1.6e-3). Near a
+/// solution a Newton step reduces the violation quadratically and is never
+/// corrected.
+const CORRECT_ACCEPTED: f64 = 0.5;
+
 /// A null-space solve is kept when its residual is at most this fraction of
 /// the right-hand side (else the LDLᵀ path, with its refinement, solves
 /// the system): a hundred times the largest measured.
@@ -1509,10 +1526,15 @@ impl<T: Copy> State<T> {
         ((lin.merit - t.merit) / model_improve > settings.improve_ratio).then_some(t)
     }
 
-    /// The second-order correction of a rejected Newton step, as a Newton
-    /// step itself: the same KKT matrix with the equalities shifted to
+    /// The second-order correction of a Newton step, as a Newton step
+    /// itself: the same KKT matrix with the equalities shifted to
     /// h(x + p) − J p; tried when it stays inside the bounds and keeps the
-    /// linearised inequalities and cones.
+    /// linearised inequalities and cones. Repeated from each corrected point
+    /// (shifted to h(x + p_c) − J p_c: a chord iteration towards the
+    /// constraints with the same factorisation), up to [`MAX_CORRECTIONS`]
+    /// times while each reduces the largest violation by the factor
+    /// [`CORRECTION_DECREASE`] (IPOPT's `max_soc` and `kappa_soc`); the
+    /// first corrected point the ratio test accepts.
     fn newton_correction(
         &self,
         problem: &mut dyn Problem<Tag = T>,
@@ -1522,19 +1544,36 @@ impl<T: Copy> State<T> {
         model_improve: f64,
         settings: &Settings,
     ) -> Option<Trial<T>> {
-        let shifted = shift_linearisation(&self.con, trial, p);
-        let (pc, _) = lin.kkt.as_mut()?.solve_or_refactor(
-            &self.hess,
-            &self.con,
-            &self.grad,
-            &shifted.eq.value,
-        )?;
         let (lo, hi) = self.step_bounds(f64::INFINITY);
-        if !step_respects_inequalities(&shifted, &pc, &lo, &hi) {
-            return None;
+        let mut last: Option<(Trial<T>, Vec<f64>)> = None;
+        for _ in 0..MAX_CORRECTIONS {
+            let (at, step) = match &last {
+                Some((t, pc)) => (&t.con, pc.as_slice()),
+                None => (trial, p),
+            };
+            let before = at.max_violation();
+            let shifted = shift_linearisation(&self.con, at, step);
+            let (pc, _) = lin.kkt.as_mut()?.solve_or_refactor(
+                &self.hess,
+                &self.con,
+                &self.grad,
+                &shifted.eq.value,
+            )?;
+            if !step_respects_inequalities(&shifted, &pc, &lo, &hi) {
+                return None;
+            }
+            let t = evaluate(problem, plus(&self.x, &pc, 1.0), self.penalty);
+            if (lin.merit - t.merit) / model_improve > settings.improve_ratio {
+                return Some(t);
+            }
+            // (A NaN violation ends the corrections too.)
+            let decreased = t.con.max_violation() < CORRECTION_DECREASE * before;
+            if !decreased {
+                return None;
+            }
+            last = Some((t, pc));
         }
-        let t = evaluate(problem, plus(&self.x, &pc, 1.0), self.penalty);
-        ((lin.merit - t.merit) / model_improve > settings.improve_ratio).then_some(t)
+        None
     }
 
     /// Shorten a Newton step that leaves the bounds or a linearised
@@ -1753,7 +1792,24 @@ impl<T: Copy> State<T> {
     ) -> Option<(Trial<T>, f64)> {
         let (p, model_improve) = (step.p, step.model_improve);
         let full = evaluate(problem, plus(&self.x, p, 1.0), self.penalty);
+        let fraction = |t: &Trial<T>| {
+            let size = plus(&t.x, &self.x, -1.0)
+                .iter()
+                .fold(0.0f64, |m, v| m.max(v.abs()));
+            size / step.step_max.max(f64::MIN_POSITIVE)
+        };
         if (lin.merit - full.merit) / model_improve > settings.improve_ratio {
+            // Accepted, but the constraints' curvature kept much of the
+            // violation: the corrected point too, the better of the two.
+            if step.newton
+                && full.con.max_violation() > CORRECT_ACCEPTED * self.con.max_violation()
+                && let Some(t) =
+                    self.newton_correction(problem, lin, &full.con, p, model_improve, settings)
+                && t.merit < full.merit
+            {
+                let alpha = fraction(&t);
+                return Some((t, alpha));
+            }
             return Some((full, 1.0));
         }
         let soc = if step.newton {
@@ -1763,10 +1819,8 @@ impl<T: Copy> State<T> {
         };
         match soc {
             Some(t) => {
-                let size = plus(&t.x, &self.x, -1.0)
-                    .iter()
-                    .fold(0.0f64, |m, v| m.max(v.abs()));
-                Some((t, size / step.step_max.max(f64::MIN_POSITIVE)))
+                let alpha = fraction(&t);
+                Some((t, alpha))
             }
             None if step.newton => {
                 self.line_search(problem, lin, p, &settings.line_search, settings)
