@@ -441,6 +441,8 @@ struct HessianScratch {
     /// The node block and the Cholesky test's copy.
     h: nalgebra::DMatrix<f64>,
     shifted: nalgebra::DMatrix<f64>,
+    /// The node block before [`convexify`] projected it.
+    exact: nalgebra::DMatrix<f64>,
 }
 
 /// A node's equality multipliers read in row order (missing ones are 0).
@@ -658,6 +660,9 @@ pub struct Collocation<'a> {
     hessian: HessianScratch,
     /// The last multipliers split by node (curvature).
     by_node: Vec<NodeMultipliers>,
+    /// What the last `curvature` call's projections left out of the exact
+    /// node blocks (upper triangle; [`Problem::curvature_left_out`]).
+    left_out: Vec<(usize, usize, f64)>,
     dists: Vec<PairDistance>,
     bounds: PairBounds,
     grad: Vec<f64>,
@@ -688,6 +693,7 @@ impl<'a> Collocation<'a> {
                 ..HessianScratch::default()
             },
             by_node: Vec::new(),
+            left_out: Vec::new(),
             dists: Vec::new(),
             bounds: PairBounds::new(robot),
             grad: vec![0.0; dof],
@@ -1530,6 +1536,7 @@ impl Problem for Collocation<'_> {
         // x (the SQP's linearisation), evaluated again otherwise.
         let d = self.dof;
         let mut out = Vec::new();
+        self.left_out.clear();
         if !self.split_multipliers(con, m) {
             return out;
         }
@@ -1559,7 +1566,16 @@ impl Problem for Collocation<'_> {
             if nm.ineq.iter().any(|l| *l != 0.0) {
                 s.h += self.collision_curvature(q, k, &nm.ineq);
             }
-            convexify(&mut s, &diag);
+            if convexify(&mut s, &diag) {
+                for a in 0..d {
+                    for b in a..d {
+                        let v = s.exact[(a, b)] - s.h[(a, b)];
+                        if v != 0.0 {
+                            self.left_out.push(((k - 1) * d + a, (k - 1) * d + b, v));
+                        }
+                    }
+                }
+            }
             for a in 0..d {
                 for b in a..d {
                     let v = s.h[(a, b)];
@@ -1571,6 +1587,10 @@ impl Problem for Collocation<'_> {
         }
         (self.cache, self.by_node, self.hessian) = (cache, by_node, s);
         out
+    }
+
+    fn curvature_left_out(&mut self) -> Vec<(usize, usize, f64)> {
+        std::mem::take(&mut self.left_out)
     }
 }
 
@@ -1640,8 +1660,9 @@ impl Collocation<'_> {
 /// The cost Hessian is diag(2Q_q) = `diag` plus PSD terms: a node block C
 /// (`s.h`) is kept as it is when C + diag(2Q_q) is positive definite (then
 /// the QP stays convex); otherwise C + diag(2Q_q) is projected onto the PSD
-/// cone (negative eigenvalues clipped) and diag(2Q_q) taken off again.
-fn convexify(s: &mut HessianScratch, diag: &[f64]) {
+/// cone (negative eigenvalues clipped) and diag(2Q_q) taken off again,
+/// the block as it was kept in `s.exact`: true then.
+fn convexify(s: &mut HessianScratch, diag: &[f64]) -> bool {
     let d = diag.len();
     if s.shifted.shape() != s.h.shape() {
         s.shifted = s.h.clone();
@@ -1651,7 +1672,15 @@ fn convexify(s: &mut HessianScratch, diag: &[f64]) {
     for i in 0..d {
         s.shifted[(i, i)] += diag[i];
     }
-    if !cholesky_exists(&mut s.shifted) {
+    if cholesky_exists(&mut s.shifted) {
+        return false;
+    }
+    {
+        if s.exact.shape() != s.h.shape() {
+            s.exact = s.h.clone();
+        } else {
+            s.exact.copy_from(&s.h);
+        }
         let mut shifted = s.h.clone();
         for i in 0..d {
             shifted[(i, i)] += diag[i];
@@ -1665,6 +1694,7 @@ fn convexify(s: &mut HessianScratch, diag: &[f64]) {
             s.h[(i, i)] -= diag[i];
         }
     }
+    true
 }
 
 /// Whether the symmetric matrix `m` (its lower triangle) has a Cholesky

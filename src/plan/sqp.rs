@@ -195,6 +195,17 @@ pub trait Problem {
     ) -> Vec<(usize, usize, f64)> {
         Vec::new()
     }
+
+    /// What the last [`Problem::curvature`] call left out of the exact
+    /// Σ λᵢ∇²cᵢ to keep H + its curvature positive semidefinite, as
+    /// upper-triangle triplets to add to it (default: nothing left out).
+    /// The equality-only Newton step takes the exact curvature when its
+    /// reduced Hessian Zᵀ(H + exact)Z is positive definite (the null-space
+    /// method's test), which is all a Newton step needs; the trust-region
+    /// QPs keep the convex model.
+    fn curvature_left_out(&mut self) -> Vec<(usize, usize, f64)> {
+        Vec::new()
+    }
 }
 
 /// Constraint multipliers from the last QP, in the order of [`Constraints`]:
@@ -885,15 +896,24 @@ impl Kkt {
         Self::factor_with(hess, n, con, previous, true)
     }
 
-    /// [`Kkt::factor`], trying the null-space method first when
-    /// `null_space`.
-    fn factor_with<T>(
+    /// [`Kkt::factor`] by the null-space method alone: the system (in
+    /// `previous`'s storage) and whether it is factored (false when the
+    /// method refuses it, an indefinite reduced Hessian among its reasons).
+    fn factor_null_space<T>(
         hess: &[(usize, usize, f64)],
         n: usize,
         con: &Constraints<T>,
         previous: Option<Kkt>,
-        null_space: bool,
-    ) -> Option<Self> {
+    ) -> (Self, bool) {
+        let mut kkt = Self::storage(n, con, previous);
+        let factored = kkt.null.factor(hess, n, &con.eq).is_ok();
+        kkt.path = KktPath::NullSpace;
+        (kkt, factored)
+    }
+
+    /// `previous`'s storage (or new) for a system of `n` variables and the
+    /// equalities of `con`.
+    fn storage<T>(n: usize, con: &Constraints<T>, previous: Option<Kkt>) -> Self {
         let mut kkt = previous.unwrap_or_else(|| Kkt {
             path: KktPath::NullSpace,
             fallback: None,
@@ -910,6 +930,19 @@ impl Kkt {
         kkt.m = con.eq.len();
         kkt.fallback = None;
         kkt.sparse = None;
+        kkt
+    }
+
+    /// [`Kkt::factor`], trying the null-space method first when
+    /// `null_space`.
+    fn factor_with<T>(
+        hess: &[(usize, usize, f64)],
+        n: usize,
+        con: &Constraints<T>,
+        previous: Option<Kkt>,
+        null_space: bool,
+    ) -> Option<Self> {
+        let mut kkt = Self::storage(n, con, previous);
         if null_space {
             match kkt.null.factor(hess, n, &con.eq) {
                 Ok(()) => {
@@ -1280,6 +1313,16 @@ struct Linearisation {
     newton: Option<(Vec<f64>, Vec<f64>)>,
     /// Its factored KKT matrix (for the second-order correction).
     kkt: Option<Kkt>,
+    /// The Newton step's Hessian when it is not the model's (the exact
+    /// curvature, [`Problem::curvature_left_out`]).
+    newton_hess: Option<Vec<(usize, usize, f64)>>,
+}
+
+impl Linearisation {
+    /// The Hessian of the Newton step's model: its own, or the model's.
+    fn newton_hess<'a>(&'a self, model: &'a [(usize, usize, f64)]) -> &'a [(usize, usize, f64)] {
+        self.newton_hess.as_deref().unwrap_or(model)
+    }
 }
 
 /// How the search at one linearisation ended.
@@ -1342,9 +1385,9 @@ fn plus(x: &[f64], p: &[f64], alpha: f64) -> Vec<f64> {
 
 impl<T: Copy> State<T> {
     /// Model merit of step p at the current linearisation.
-    fn model_merit(&self, cost: f64, p: &[f64]) -> f64 {
+    fn model_merit(&self, hess: &[(usize, usize, f64)], cost: f64, p: &[f64]) -> f64 {
         let gp: f64 = self.grad.iter().zip(p).map(|(a, b)| a * b).sum();
-        cost + gp + quad(&self.hess, p) + self.penalty * model_violation(&self.con, p)
+        cost + gp + quad(hess, p) + self.penalty * model_violation(&self.con, p)
     }
 
     /// Trust-region step bounds (the variable bounds intersected with the box).
@@ -1423,31 +1466,62 @@ impl<T: Copy> State<T> {
                     m
                 });
         }
+        let cost = problem.cost(&self.x);
+        let merit = cost + self.penalty * self.con.l1_violation();
+        let near_feasible = self.con.max_violation() < settings.near_feasible;
+        if self.kkt_satisfied(settings) {
+            // Converged: no curvature and no KKT system needed.
+            return Linearisation {
+                optimal: true,
+                cost,
+                merit,
+                near_feasible,
+                newton: None,
+                kkt: None,
+                newton_hess: None,
+            };
+        }
         self.hess.clear();
         self.hess.extend_from_slice(&self.cost_hess);
+        let mut left_out = Vec::new();
         if let Some(m) = &mut self.multipliers
             && m.fit(&self.con)
         {
             self.hess.extend(problem.curvature(&self.x, &self.con, m));
+            left_out = problem.curvature_left_out();
         }
-        let cost = problem.cost(&self.x);
-        let near_feasible = self.con.max_violation() < settings.near_feasible;
         // The Newton step does not depend on the trust radius: one KKT
-        // solve per linearisation.
-        let mut kkt = if near_feasible {
-            Kkt::factor(&self.hess, self.x.len(), &self.con, self.reuse.take())
-        } else {
-            None
-        };
-        let newton = kkt.as_mut().and_then(|k| {
-            k.solve_or_refactor(&self.hess, &self.con, &self.grad, &self.con.eq.value)
-        });
+        // solve per linearisation; with the exact curvature when the model's
+        // left some out and the null-space method finds the reduced Hessian
+        // positive definite.
+        let (mut kkt, mut newton, mut newton_hess) = (None, None, None);
+        if near_feasible && !left_out.is_empty() {
+            let mut exact = self.hess.clone();
+            exact.extend(left_out);
+            let (mut k, factored) =
+                Kkt::factor_null_space(&exact, self.x.len(), &self.con, self.reuse.take());
+            if factored {
+                newton = k.solve(&self.grad, &self.con.eq.value);
+            }
+            if newton.is_some() {
+                (kkt, newton_hess) = (Some(k), Some(exact));
+            } else {
+                self.reuse = Some(k);
+            }
+        }
+        if near_feasible && newton.is_none() {
+            kkt = Kkt::factor(&self.hess, self.x.len(), &self.con, self.reuse.take());
+            newton = kkt.as_mut().and_then(|k| {
+                k.solve_or_refactor(&self.hess, &self.con, &self.grad, &self.con.eq.value)
+            });
+        }
         Linearisation {
             newton,
             kkt,
-            optimal: self.kkt_satisfied(settings),
+            newton_hess,
+            optimal: false,
             cost,
-            merit: cost + self.penalty * self.con.l1_violation(),
+            merit,
             near_feasible,
         }
     }
@@ -1493,7 +1567,8 @@ impl<T: Copy> State<T> {
     ) -> Option<(Trial<T>, f64)> {
         for &alpha in alphas {
             let pa: Vec<f64> = p.iter().map(|v| alpha * v).collect();
-            let model_improve = lin.merit - self.model_merit(lin.cost, &pa);
+            let model_improve =
+                lin.merit - self.model_merit(lin.newton_hess(&self.hess), lin.cost, &pa);
             if model_improve <= 0.0 {
                 return None;
             }
@@ -1553,8 +1628,9 @@ impl<T: Copy> State<T> {
             };
             let before = at.max_violation();
             let shifted = shift_linearisation(&self.con, at, step);
+            let hess = lin.newton_hess.as_deref().unwrap_or(&self.hess);
             let (pc, _) = lin.kkt.as_mut()?.solve_or_refactor(
-                &self.hess,
+                hess,
                 &self.con,
                 &self.grad,
                 &shifted.eq.value,
@@ -1708,7 +1784,12 @@ impl<T: Copy> State<T> {
         settings: &Settings,
         progress: &mut dyn FnMut(&IterationInfo),
     ) -> Option<Search> {
-        let model_improve = lin.merit - self.model_merit(lin.cost, &c.p);
+        let hess = if c.newton {
+            lin.newton_hess(&self.hess)
+        } else {
+            &self.hess
+        };
+        let model_improve = lin.merit - self.model_merit(hess, lin.cost, &c.p);
         let step_max = c.p.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         let from_newton = c.newton;
         let info = |merit, cost, violation, radius, accepted, alpha| IterationInfo {

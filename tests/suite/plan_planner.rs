@@ -88,8 +88,8 @@ fn a_leg_back_to_an_earlier_box_position_starts_its_inverse_kinematics_there() {
     // rigid constraint set, box centre on target), not a leg's length away at
     // the via point: 2 Newton steps where it took 7 from the via point. Its
     // cost still pulls towards the via point's configuration, and the first
-    // leg's is unchanged (9: nothing solved is nearer its target than the
-    // start it already starts from).
+    // leg's is unchanged (nothing solved is nearer its target than the
+    // start it already starts from: 4 steps since round 6, 9 before round 5).
     let t = task::load(&root().join("tasks/exp1_horizontal.yaml")).unwrap();
     let robot = Robot::load(&t.robot_path()).unwrap();
     let p = planner::plan(&t, &robot, &Options { timings: true }, |_| {}).unwrap();
@@ -101,7 +101,11 @@ fn a_leg_back_to_an_earlier_box_position_starts_its_inverse_kinematics_there() {
             .and_then(|s| s.qps)
             .unwrap_or_else(|| panic!("no stage {stage}"))
     };
-    assert!(qps("leg 1: inverse kinematics") > 4, "{:?}", run.stages);
+    assert!(
+        qps("leg 1: inverse kinematics") > qps("leg 2: inverse kinematics"),
+        "{:?}",
+        run.stages
+    );
     assert!(qps("leg 2: inverse kinematics") <= 2, "{:?}", run.stages);
     assert!(p.solver.max_violation <= 1e-8);
 }
@@ -114,7 +118,10 @@ fn exp1_newton_steps_are_corrected_where_the_constraints_curvature_bites() {
     // 1.6e-3: 3 Newton steps per leg where it took 4. The via point's
     // inverse kinematics (a full step 0.04 -> 0.057) takes the second
     // correction (1.8e-2, then 3.4e-3, accepted) where one was rejected and
-    // the line search cut the step to 1/8.
+    // the line search cut the step to 1/8, and its Newton steps use the
+    // exact curvature (its node block, projected to keep the QP convex,
+    // has a reduced Hessian that is positive definite as it is):
+    // quadratic convergence, 4 steps where it took 6.
     let t = task::load(&root().join("tasks/exp1_horizontal.yaml")).unwrap();
     let robot = Robot::load(&t.robot_path()).unwrap();
     let p = planner::plan(&t, &robot, &Options { timings: true }, |_| {}).unwrap();
@@ -128,7 +135,9 @@ fn exp1_newton_steps_are_corrected_where_the_constraints_curvature_bites() {
     };
     assert!(qps("leg 1: collocation") <= 3, "{:?}", run.stages);
     assert!(qps("leg 2: collocation") <= 3, "{:?}", run.stages);
-    assert!(qps("leg 1: inverse kinematics") <= 5, "{:?}", run.stages);
+    assert!(qps("leg 1: inverse kinematics") <= 4, "{:?}", run.stages);
+    let total: usize = run.stages.iter().filter_map(|s| s.qps).sum();
+    assert!(total <= 12, "{:?}", run.stages);
     assert!(p.solver.max_violation <= 1e-8);
 }
 
