@@ -228,21 +228,25 @@ impl Multipliers {
 
     /// Fit these multipliers (the last step's, one per row of the
     /// linearisation it was found at) to the rows of `con` (the next
-    /// linearisation's): false when the equality rows are not as many
-    /// (positions no longer name the same rows: no curvature). An
-    /// inequality family or the cones whose rows are not as many (collision
-    /// rows that came within their activation distance or left it) get
-    /// zero multipliers: exactly the multipliers of those rows after a
-    /// Newton step (it keeps the equalities only, so its inequality and
-    /// cone multipliers are zero); after a trust-region QP only those
-    /// rows' curvature is left out. Until round 6 any such change dropped
-    /// the whole curvature for that linearisation (a Gauss–Newton step,
-    /// linear convergence: the collocation's 2e-5 → 1e-6 step on exp1).
+    /// linearisation's): false (no curvature) when they cannot be matched.
+    /// The equality rows must be as many. An inequality family or the cones
+    /// whose rows are not as many (collision rows that came within their
+    /// activation distance or left it) get zero multipliers when theirs
+    /// were all zero (always after a Newton step: it keeps the equalities
+    /// only), which are exactly the multipliers of the new rows; nonzero
+    /// ones (a trust-region QP's active rows) can no longer be matched to
+    /// their rows. Until round 6 any change in the row counts dropped the
+    /// whole curvature for that linearisation, a Gauss–Newton step: exp1's
+    /// collocation step 2e-5 → 1e-6, not quadratic.
     fn fit<T>(&mut self, con: &Constraints<T>) -> bool {
+        let zero = |m: &[f64]| m.iter().all(|l| *l == 0.0);
         if self.eq.len() != con.eq.len() {
             return false;
         }
         if self.ineq.len() != con.ineq.len() {
+            if !zero(&self.ineq) {
+                return false;
+            }
             self.ineq.clear();
             self.ineq.resize(con.ineq.len(), 0.0);
         }
@@ -253,6 +257,9 @@ impl Multipliers {
                 .zip(&con.cones)
                 .all(|(m, c)| m.len() == c.rows.len());
         if !same_cones {
+            if !self.cone.iter().all(|m| zero(m)) {
+                return false;
+            }
             self.cone = con.cones.iter().map(|c| vec![0.0; c.rows.len()]).collect();
         }
         true
@@ -2176,7 +2183,12 @@ mod tests {
             (m.eq.as_slice(), m.ineq.as_slice()),
             (&[2.0][..], &[0.0][..])
         );
+        // A nonzero inequality multiplier no longer names a row.
+        m.ineq[0] = 1.0;
+        con.ineq.push(-1.0, "g", [(0, 1.0)]);
+        assert!(!m.fit(&con));
         con.eq.push(0.0, "h", [(0, 1.0)]);
+        m.ineq = vec![0.0; 2];
         assert!(!m.fit(&con));
     }
 
