@@ -195,6 +195,17 @@ pub trait Problem {
     ) -> Vec<(usize, usize, f64)> {
         Vec::new()
     }
+
+    /// What the last [`Problem::curvature`] call left out of the exact
+    /// Σ λᵢ∇²cᵢ to keep H + its curvature positive semidefinite, as
+    /// upper-triangle triplets to add to it (default: nothing left out).
+    /// The equality-only Newton step takes the exact curvature when its
+    /// reduced Hessian Zᵀ(H + exact)Z is positive definite (the null-space
+    /// method's test), which is all a Newton step needs; the trust-region
+    /// QPs keep the convex model.
+    fn curvature_left_out(&mut self) -> Vec<(usize, usize, f64)> {
+        Vec::new()
+    }
 }
 
 /// Constraint multipliers from the last QP, in the order of [`Constraints`]:
@@ -213,6 +224,45 @@ impl Multipliers {
             ineq: vec![0.0; con.ineq.len()],
             cone: con.cones.iter().map(|c| vec![0.0; c.rows.len()]).collect(),
         }
+    }
+
+    /// Fit these multipliers (the last step's, one per row of the
+    /// linearisation it was found at) to the rows of `con` (the next
+    /// linearisation's): false (no curvature) when they cannot be matched.
+    /// The equality rows must be as many. An inequality family or the cones
+    /// whose rows are not as many (collision rows that came within their
+    /// activation distance or left it) get zero multipliers when theirs
+    /// were all zero (always after a Newton step: it keeps the equalities
+    /// only), which are exactly the multipliers of the new rows; nonzero
+    /// ones (a trust-region QP's active rows) can no longer be matched to
+    /// their rows. Until round 6 any change in the row counts dropped the
+    /// whole curvature for that linearisation, a Gauss–Newton step: exp1's
+    /// collocation step 2e-5 → 1e-6, not quadratic.
+    fn fit<T>(&mut self, con: &Constraints<T>) -> bool {
+        let zero = |m: &[f64]| m.iter().all(|l| *l == 0.0);
+        if self.eq.len() != con.eq.len() {
+            return false;
+        }
+        if self.ineq.len() != con.ineq.len() {
+            if !zero(&self.ineq) {
+                return false;
+            }
+            self.ineq.clear();
+            self.ineq.resize(con.ineq.len(), 0.0);
+        }
+        let same_cones = self.cone.len() == con.cones.len()
+            && self
+                .cone
+                .iter()
+                .zip(&con.cones)
+                .all(|(m, c)| m.len() == c.rows.len());
+        if !same_cones {
+            if !self.cone.iter().all(|m| zero(m)) {
+                return false;
+            }
+            self.cone = con.cones.iter().map(|c| vec![0.0; c.rows.len()]).collect();
+        }
+        true
     }
 }
 
@@ -809,6 +859,23 @@ enum KktPath {
 /// Static regularisation of the KKT system's lower-right block.
 const KKT_DELTA: f64 = 1e-9;
 
+/// Second-order corrections of one Newton step at most (IPOPT's
+/// `max_soc`).
+const MAX_CORRECTIONS: usize = 4;
+
+/// A further correction is made only when the last one reduced the largest
+/// violation by at least this factor (IPOPT's `kappa_soc`).
+const CORRECTION_DECREASE: f64 = 0.99;
+
+/// An accepted full Newton step is corrected as well (and the better point
+/// taken) when its trial point keeps more than this fraction of the largest
+/// violation: the linearisation's error, quadratic in the step, is then as
+/// large as the violation it removed (exp1's collocation legs: 1.5e-2 →
+/// 1.1e-2 after the first step of 0.12 rad; corrected, 1.6e-3). Near a
+/// solution a Newton step reduces the violation quadratically and is never
+/// corrected.
+const CORRECT_ACCEPTED: f64 = 0.5;
+
 /// A null-space solve is kept when its residual is at most this fraction of
 /// the right-hand side (else the LDLᵀ path, with its refinement, solves
 /// the system): a hundred times the largest measured.
@@ -836,15 +903,24 @@ impl Kkt {
         Self::factor_with(hess, n, con, previous, true)
     }
 
-    /// [`Kkt::factor`], trying the null-space method first when
-    /// `null_space`.
-    fn factor_with<T>(
+    /// [`Kkt::factor`] by the null-space method alone: the system (in
+    /// `previous`'s storage) and whether it is factored (false when the
+    /// method refuses it, an indefinite reduced Hessian among its reasons).
+    fn factor_null_space<T>(
         hess: &[(usize, usize, f64)],
         n: usize,
         con: &Constraints<T>,
         previous: Option<Kkt>,
-        null_space: bool,
-    ) -> Option<Self> {
+    ) -> (Self, bool) {
+        let mut kkt = Self::storage(n, con, previous);
+        let factored = kkt.null.factor(hess, n, &con.eq).is_ok();
+        kkt.path = KktPath::NullSpace;
+        (kkt, factored)
+    }
+
+    /// `previous`'s storage (or new) for a system of `n` variables and the
+    /// equalities of `con`.
+    fn storage<T>(n: usize, con: &Constraints<T>, previous: Option<Kkt>) -> Self {
         let mut kkt = previous.unwrap_or_else(|| Kkt {
             path: KktPath::NullSpace,
             fallback: None,
@@ -861,6 +937,19 @@ impl Kkt {
         kkt.m = con.eq.len();
         kkt.fallback = None;
         kkt.sparse = None;
+        kkt
+    }
+
+    /// [`Kkt::factor`], trying the null-space method first when
+    /// `null_space`.
+    fn factor_with<T>(
+        hess: &[(usize, usize, f64)],
+        n: usize,
+        con: &Constraints<T>,
+        previous: Option<Kkt>,
+        null_space: bool,
+    ) -> Option<Self> {
+        let mut kkt = Self::storage(n, con, previous);
         if null_space {
             match kkt.null.factor(hess, n, &con.eq) {
                 Ok(()) => {
@@ -1231,6 +1320,16 @@ struct Linearisation {
     newton: Option<(Vec<f64>, Vec<f64>)>,
     /// Its factored KKT matrix (for the second-order correction).
     kkt: Option<Kkt>,
+    /// The Newton step's Hessian when it is not the model's (the exact
+    /// curvature, [`Problem::curvature_left_out`]).
+    newton_hess: Option<Vec<(usize, usize, f64)>>,
+}
+
+impl Linearisation {
+    /// The Hessian of the Newton step's model: its own, or the model's.
+    fn newton_hess<'a>(&'a self, model: &'a [(usize, usize, f64)]) -> &'a [(usize, usize, f64)] {
+        self.newton_hess.as_deref().unwrap_or(model)
+    }
 }
 
 /// How the search at one linearisation ended.
@@ -1293,9 +1392,9 @@ fn plus(x: &[f64], p: &[f64], alpha: f64) -> Vec<f64> {
 
 impl<T: Copy> State<T> {
     /// Model merit of step p at the current linearisation.
-    fn model_merit(&self, cost: f64, p: &[f64]) -> f64 {
+    fn model_merit(&self, hess: &[(usize, usize, f64)], cost: f64, p: &[f64]) -> f64 {
         let gp: f64 = self.grad.iter().zip(p).map(|(a, b)| a * b).sum();
-        cost + gp + quad(&self.hess, p) + self.penalty * model_violation(&self.con, p)
+        cost + gp + quad(hess, p) + self.penalty * model_violation(&self.con, p)
     }
 
     /// Trust-region step bounds (the variable bounds intersected with the box).
@@ -1374,33 +1473,62 @@ impl<T: Copy> State<T> {
                     m
                 });
         }
+        let cost = problem.cost(&self.x);
+        let merit = cost + self.penalty * self.con.l1_violation();
+        let near_feasible = self.con.max_violation() < settings.near_feasible;
+        if self.kkt_satisfied(settings) {
+            // Converged: no curvature and no KKT system needed.
+            return Linearisation {
+                optimal: true,
+                cost,
+                merit,
+                near_feasible,
+                newton: None,
+                kkt: None,
+                newton_hess: None,
+            };
+        }
         self.hess.clear();
         self.hess.extend_from_slice(&self.cost_hess);
-        if let Some(m) = &self.multipliers
-            && m.eq.len() == self.con.eq.len()
-            && m.ineq.len() == self.con.ineq.len()
-            && m.cone.len() == self.con.cones.len()
+        let mut left_out = Vec::new();
+        if let Some(m) = &mut self.multipliers
+            && m.fit(&self.con)
         {
             self.hess.extend(problem.curvature(&self.x, &self.con, m));
+            left_out = problem.curvature_left_out();
         }
-        let cost = problem.cost(&self.x);
-        let near_feasible = self.con.max_violation() < settings.near_feasible;
         // The Newton step does not depend on the trust radius: one KKT
-        // solve per linearisation.
-        let mut kkt = if near_feasible {
-            Kkt::factor(&self.hess, self.x.len(), &self.con, self.reuse.take())
-        } else {
-            None
-        };
-        let newton = kkt.as_mut().and_then(|k| {
-            k.solve_or_refactor(&self.hess, &self.con, &self.grad, &self.con.eq.value)
-        });
+        // solve per linearisation; with the exact curvature when the model's
+        // left some out and the null-space method finds the reduced Hessian
+        // positive definite.
+        let (mut kkt, mut newton, mut newton_hess) = (None, None, None);
+        if near_feasible && !left_out.is_empty() {
+            let mut exact = self.hess.clone();
+            exact.extend(left_out);
+            let (mut k, factored) =
+                Kkt::factor_null_space(&exact, self.x.len(), &self.con, self.reuse.take());
+            if factored {
+                newton = k.solve(&self.grad, &self.con.eq.value);
+            }
+            if newton.is_some() {
+                (kkt, newton_hess) = (Some(k), Some(exact));
+            } else {
+                self.reuse = Some(k);
+            }
+        }
+        if near_feasible && newton.is_none() {
+            kkt = Kkt::factor(&self.hess, self.x.len(), &self.con, self.reuse.take());
+            newton = kkt.as_mut().and_then(|k| {
+                k.solve_or_refactor(&self.hess, &self.con, &self.grad, &self.con.eq.value)
+            });
+        }
         Linearisation {
             newton,
             kkt,
-            optimal: self.kkt_satisfied(settings),
+            newton_hess,
+            optimal: false,
             cost,
-            merit: cost + self.penalty * self.con.l1_violation(),
+            merit,
             near_feasible,
         }
     }
@@ -1446,7 +1574,8 @@ impl<T: Copy> State<T> {
     ) -> Option<(Trial<T>, f64)> {
         for &alpha in alphas {
             let pa: Vec<f64> = p.iter().map(|v| alpha * v).collect();
-            let model_improve = lin.merit - self.model_merit(lin.cost, &pa);
+            let model_improve =
+                lin.merit - self.model_merit(lin.newton_hess(&self.hess), lin.cost, &pa);
             if model_improve <= 0.0 {
                 return None;
             }
@@ -1479,10 +1608,15 @@ impl<T: Copy> State<T> {
         ((lin.merit - t.merit) / model_improve > settings.improve_ratio).then_some(t)
     }
 
-    /// The second-order correction of a rejected Newton step, as a Newton
-    /// step itself: the same KKT matrix with the equalities shifted to
+    /// The second-order correction of a Newton step, as a Newton step
+    /// itself: the same KKT matrix with the equalities shifted to
     /// h(x + p) − J p; tried when it stays inside the bounds and keeps the
-    /// linearised inequalities and cones.
+    /// linearised inequalities and cones. Repeated from each corrected point
+    /// (shifted to h(x + p_c) − J p_c: a chord iteration towards the
+    /// constraints with the same factorisation), up to [`MAX_CORRECTIONS`]
+    /// times while each reduces the largest violation by the factor
+    /// [`CORRECTION_DECREASE`] (IPOPT's `max_soc` and `kappa_soc`); the
+    /// first corrected point the ratio test accepts.
     fn newton_correction(
         &self,
         problem: &mut dyn Problem<Tag = T>,
@@ -1492,19 +1626,37 @@ impl<T: Copy> State<T> {
         model_improve: f64,
         settings: &Settings,
     ) -> Option<Trial<T>> {
-        let shifted = shift_linearisation(&self.con, trial, p);
-        let (pc, _) = lin.kkt.as_mut()?.solve_or_refactor(
-            &self.hess,
-            &self.con,
-            &self.grad,
-            &shifted.eq.value,
-        )?;
         let (lo, hi) = self.step_bounds(f64::INFINITY);
-        if !step_respects_inequalities(&shifted, &pc, &lo, &hi) {
-            return None;
+        let mut last: Option<(Trial<T>, Vec<f64>)> = None;
+        for _ in 0..MAX_CORRECTIONS {
+            let (at, step) = match &last {
+                Some((t, pc)) => (&t.con, pc.as_slice()),
+                None => (trial, p),
+            };
+            let before = at.max_violation();
+            let shifted = shift_linearisation(&self.con, at, step);
+            let hess = lin.newton_hess.as_deref().unwrap_or(&self.hess);
+            let (pc, _) = lin.kkt.as_mut()?.solve_or_refactor(
+                hess,
+                &self.con,
+                &self.grad,
+                &shifted.eq.value,
+            )?;
+            if !step_respects_inequalities(&shifted, &pc, &lo, &hi) {
+                return None;
+            }
+            let t = evaluate(problem, plus(&self.x, &pc, 1.0), self.penalty);
+            if (lin.merit - t.merit) / model_improve > settings.improve_ratio {
+                return Some(t);
+            }
+            // (A NaN violation ends the corrections too.)
+            let decreased = t.con.max_violation() < CORRECTION_DECREASE * before;
+            if !decreased {
+                return None;
+            }
+            last = Some((t, pc));
         }
-        let t = evaluate(problem, plus(&self.x, &pc, 1.0), self.penalty);
-        ((lin.merit - t.merit) / model_improve > settings.improve_ratio).then_some(t)
+        None
     }
 
     /// Shorten a Newton step that leaves the bounds or a linearised
@@ -1639,7 +1791,12 @@ impl<T: Copy> State<T> {
         settings: &Settings,
         progress: &mut dyn FnMut(&IterationInfo),
     ) -> Option<Search> {
-        let model_improve = lin.merit - self.model_merit(lin.cost, &c.p);
+        let hess = if c.newton {
+            lin.newton_hess(&self.hess)
+        } else {
+            &self.hess
+        };
+        let model_improve = lin.merit - self.model_merit(hess, lin.cost, &c.p);
         let step_max = c.p.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         let from_newton = c.newton;
         let info = |merit, cost, violation, radius, accepted, alpha| IterationInfo {
@@ -1723,7 +1880,24 @@ impl<T: Copy> State<T> {
     ) -> Option<(Trial<T>, f64)> {
         let (p, model_improve) = (step.p, step.model_improve);
         let full = evaluate(problem, plus(&self.x, p, 1.0), self.penalty);
+        let fraction = |t: &Trial<T>| {
+            let size = plus(&t.x, &self.x, -1.0)
+                .iter()
+                .fold(0.0f64, |m, v| m.max(v.abs()));
+            size / step.step_max.max(f64::MIN_POSITIVE)
+        };
         if (lin.merit - full.merit) / model_improve > settings.improve_ratio {
+            // Accepted, but the constraints' curvature kept much of the
+            // violation: the corrected point too, the better of the two.
+            if step.newton
+                && full.con.max_violation() > CORRECT_ACCEPTED * self.con.max_violation()
+                && let Some(t) =
+                    self.newton_correction(problem, lin, &full.con, p, model_improve, settings)
+                && t.merit < full.merit
+            {
+                let alpha = fraction(&t);
+                return Some((t, alpha));
+            }
             return Some((full, 1.0));
         }
         let soc = if step.newton {
@@ -1733,10 +1907,8 @@ impl<T: Copy> State<T> {
         };
         match soc {
             Some(t) => {
-                let size = plus(&t.x, &self.x, -1.0)
-                    .iter()
-                    .fold(0.0f64, |m, v| m.max(v.abs()));
-                Some((t, size / step.step_max.max(f64::MIN_POSITIVE)))
+                let alpha = fraction(&t);
+                Some((t, alpha))
             }
             None if step.newton => {
                 self.line_search(problem, lin, p, &settings.line_search, settings)
@@ -1929,6 +2101,95 @@ mod tests {
         );
         assert!((out.cost - (s - 1.0).powi(2)).abs() < 1e-10);
         assert!(out.max_violation <= 1e-8);
+    }
+
+    /// [`Circle`] with an inequality row far from binding (x ≤ 9) that is
+    /// only part of the problem once y < `below` (as a collision row within
+    /// its activation distance): its multiplier is zero, so the solve must
+    /// be the circle's step for step.
+    struct AppearingRow {
+        below: f64,
+    }
+    impl Problem for AppearingRow {
+        type Tag = &'static str;
+        fn dim(&self) -> usize {
+            2
+        }
+        fn hessian(&self) -> Vec<(usize, usize, f64)> {
+            Circle.hessian()
+        }
+        fn cost(&mut self, x: &[f64]) -> f64 {
+            Circle.cost(x)
+        }
+        fn gradient(&mut self, x: &[f64], g: &mut [f64]) {
+            Circle.gradient(x, g)
+        }
+        fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+            Circle.bounds()
+        }
+        fn constraints(&mut self, x: &[f64], jac: bool, out: &mut Constraints<&'static str>) {
+            Circle.constraints(x, jac, out);
+            if x[1] < self.below {
+                out.ineq.push(x[0] - 9.0, "far", [(0, 1.0)]);
+            }
+        }
+        fn curvature(
+            &mut self,
+            x: &[f64],
+            con: &Constraints<&'static str>,
+            m: &Multipliers,
+        ) -> Vec<(usize, usize, f64)> {
+            Circle.curvature(x, con, m)
+        }
+    }
+
+    #[test]
+    fn a_row_that_appears_keeps_the_curvature() {
+        // Until round 6 the iteration at which the row appeared had no
+        // curvature at all (the multipliers did not match the rows): a
+        // different, Gauss–Newton step there.
+        let settings = Settings::default();
+        let start = [0.85, 0.53];
+        let plain = solve(&mut Circle, &start, &settings, |_| {});
+        assert_eq!(plain.status, Status::Converged);
+        // The row appears after the first step (y falls below 0.5 there).
+        let mut appearing = AppearingRow { below: 0.5 };
+        let out = solve(&mut appearing, &start, &settings, |_| {});
+        assert_eq!(out.status, Status::Converged);
+        assert_eq!(out.violations.len(), 2, "{:?}", out.violations);
+        // The same steps, to the round-off of Clarabel's QPs with one
+        // more (inactive) row.
+        assert_eq!(out.iterations, plain.iterations);
+        assert!(
+            (out.x[0] - plain.x[0]).abs() < 1e-12 && (out.x[1] - plain.x[1]).abs() < 1e-12,
+            "{:?} {:?}",
+            out.x,
+            plain.x
+        );
+    }
+
+    #[test]
+    fn multipliers_fit_changed_rows() {
+        let mut con = Constraints::<&str>::default();
+        con.eq.push(0.0, "h", [(0, 1.0)]);
+        con.ineq.push(-1.0, "g", [(0, 1.0)]);
+        let mut m = Multipliers {
+            eq: vec![2.0],
+            ineq: vec![],
+            cone: vec![],
+        };
+        assert!(m.fit(&con));
+        assert_eq!(
+            (m.eq.as_slice(), m.ineq.as_slice()),
+            (&[2.0][..], &[0.0][..])
+        );
+        // A nonzero inequality multiplier no longer names a row.
+        m.ineq[0] = 1.0;
+        con.ineq.push(-1.0, "g", [(0, 1.0)]);
+        assert!(!m.fit(&con));
+        con.eq.push(0.0, "h", [(0, 1.0)]);
+        m.ineq = vec![0.0; 2];
+        assert!(!m.fit(&con));
     }
 
     /// min x² + y² s.t. x + y ≥ 1 (g = 1 − x − y ≤ 0), y ≤ 0.2 by bound:
