@@ -67,12 +67,12 @@ pub(super) fn check_segments(
     frame: BoxFrame,
     nodes: &[Vec<f64>],
 ) -> Result<Vec<file::Segment>, Error> {
-    let shared = Shared::new(task, robot, setup, frame);
+    let context = Context::new(task, robot, setup, frame);
     let segments = nodes.len().saturating_sub(1);
-    let mut sampler = shared.sampler();
-    let mut maxima = Maxima::new(&shared);
+    let mut sampler = context.sampler();
+    let mut maxima = Maxima::new(&context);
     let mut out = Vec::with_capacity(segments);
-    let mut window: Vec<Sample> = Vec::with_capacity(shared.steps + 1);
+    let mut window: Vec<Sample> = Vec::with_capacity(context.steps + 1);
     // Segment k's end sample is segment k + 1's start, with any minima.
     let mut end: Option<Sample> = None;
     for k in 0..segments {
@@ -85,7 +85,7 @@ pub(super) fn check_segments(
 }
 
 /// The task, the robot and the checks' settings.
-struct Shared<'a> {
+struct Context<'a> {
     task: &'a Task,
     robot: &'a Robot,
     /// The legs' rows without the collision rows.
@@ -96,7 +96,7 @@ struct Shared<'a> {
     steps: usize,
 }
 
-impl<'a> Shared<'a> {
+impl<'a> Context<'a> {
     fn new(task: &'a Task, robot: &'a Robot, setup: &Setup, frame: BoxFrame) -> Self {
         let grasp = GraspSettings {
             mu: task.box_.mu,
@@ -123,7 +123,7 @@ impl<'a> Shared<'a> {
 
     fn sampler(&self) -> Sampler<'_, 'a> {
         Sampler {
-            shared: self,
+            context: self,
             rows: Collocation::new(self.robot, self.setup.clone()),
             coherence: self
                 .robot
@@ -136,7 +136,7 @@ impl<'a> Shared<'a> {
 
 /// The evaluator of the checks at one configuration.
 struct Sampler<'s, 'a> {
-    shared: &'s Shared<'a>,
+    context: &'s Context<'a>,
     rows: Collocation<'a>,
     /// The pairs' lower bounds carried from sample to sample (see
     /// [`crate::robot::collision::CollisionModel::closest_distance`]).
@@ -156,7 +156,7 @@ impl Sampler<'_, '_> {
         start: Option<Sample>,
         out: &mut Vec<Sample>,
     ) -> Result<(), Error> {
-        let steps = self.shared.steps;
+        let steps = self.context.steps;
         let mut segment_min = f64::INFINITY;
         let first = match start {
             Some(s) => {
@@ -191,13 +191,13 @@ impl Sampler<'_, '_> {
         node: bool,
         segment_min: f64,
     ) -> Result<Sample, Error> {
-        let Shared {
+        let Context {
             task,
             robot,
             grasp,
             frame,
             ..
-        } = self.shared;
+        } = self.context;
         self.c.clear();
         // node_rows evaluates the kinematics: reused below.
         self.rows.node_rows(q, 1, 0, false, &mut self.c);
@@ -256,7 +256,7 @@ fn force_error(k: usize, e: impl std::fmt::Display) -> Error {
 
 /// The exact phase: the segments' exact maxima in order.
 struct Maxima<'s, 'a> {
-    shared: &'s Shared<'a>,
+    context: &'s Context<'a>,
     /// The last finished sample's slip twists.
     warm: [Option<Twist>; 2],
     /// The finished minima's envelope (see [`ExactEnvelope`]).
@@ -264,9 +264,9 @@ struct Maxima<'s, 'a> {
 }
 
 impl<'s, 'a> Maxima<'s, 'a> {
-    fn new(shared: &'s Shared<'a>) -> Self {
+    fn new(context: &'s Context<'a>) -> Self {
         Self {
-            shared,
+            context,
             warm: [None, None],
             envelope: ExactEnvelope::new(),
         }
@@ -282,7 +282,7 @@ impl<'s, 'a> Maxima<'s, 'a> {
     /// is the one from minimising at every sample, or below it by at most
     /// that tolerance.
     fn segment(&mut self, k: usize, samples: &mut [Sample]) -> Result<file::Segment, Error> {
-        let task = self.shared.task;
+        let task = self.context.task;
         let mut min_d = f64::INFINITY;
         let mut worst_v = 0.0f64;
         let mut worst_f = None;
@@ -379,7 +379,7 @@ impl<'s, 'a> Maxima<'s, 'a> {
             let s = &mut samples[j];
             let r = s
                 .prep
-                .finish(&self.shared.grasp, warm)
+                .finish(&self.context.grasp, warm)
                 .map_err(|e| force_error(k, e))?;
             self.envelope.add(&s.prep, &r);
             s.req = Some(r);
@@ -445,9 +445,9 @@ mod tests {
         let setup = Setup::peer(&robot, nodes.len());
         let segments = check_segments(&task, &robot, &setup, frame(), &nodes).unwrap();
         assert_eq!(segments.len(), nodes.len() - 1);
-        let shared = Shared::new(&task, &robot, &setup, frame());
-        let mut sampler = shared.sampler();
-        let steps = shared.steps;
+        let context = Context::new(&task, &robot, &setup, frame());
+        let mut sampler = context.sampler();
+        let steps = context.steps;
         for (k, seg) in segments.iter().enumerate() {
             let mut samples = Vec::new();
             sampler
@@ -457,7 +457,7 @@ mod tests {
             let reference = samples
                 .iter()
                 .map(|s| {
-                    let r = s.prep.finish(&shared.grasp, [None, None]).unwrap();
+                    let r = s.prep.finish(&context.grasp, [None, None]).unwrap();
                     r.squeeze.exact
                 })
                 .fold(0.0f64, f64::max);
