@@ -10,10 +10,13 @@
 //!    bound could exceed the largest found, each bounded by the envelope of
 //!    all minima before it and warm-started from the nearest one.
 //!
-//! Sequential on purpose: splitting the samples among threads gives the
-//! same bits (a sample depends on its configuration only), but on a
-//! 2-core machine the first thread's start (130–175 µs) costs as much as
-//! the samples it takes over (docs/planner.md → *Speed*).
+//! Sequential on purpose: splitting the segments' samples among threads
+//! gives the same bits (a segment's samples depend on its end nodes only:
+//! a between-node sample's distance is exact below the segment's smallest
+//! so far, and the carried collision bounds change how a distance is
+//! found, never its value), but on a 2-core machine the first thread's
+//! start (130–175 µs) costs as much as the samples it takes over
+//! (docs/planner.md → *Speed*).
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector2, Vector3};
 
@@ -433,6 +436,33 @@ mod tests {
             rot_left: UnitQuaternion::identity(),
             rot_box: UnitQuaternion::identity(),
         }
+    }
+
+    #[test]
+    fn the_box_turns_with_the_left_pad_in_the_world_frame() {
+        // Start: left pad at R_l0, box at R_b0. A configuration whose left
+        // pad is turned by G in the world (R_l = G·R_l0) carries the box to
+        // G·R_b0, centred between the pads. G, R_l0 and R_b0 do not commute,
+        // so a composition in another order fails (tolerance 1e-12).
+        let r_l0 = UnitQuaternion::from_euler_angles(0.3, -0.4, 1.1);
+        let r_b0 = UnitQuaternion::from_euler_angles(-0.2, 0.5, 0.7);
+        let g = UnitQuaternion::from_euler_angles(0.6, 0.1, -0.9);
+        let frame = BoxFrame {
+            rot_left: r_l0,
+            rot_box: r_b0,
+        };
+        let pl = Isometry3::from_parts(Translation3::new(0.16, 0.05, 0.02), g * r_l0);
+        let pr = Isometry3::from_parts(
+            Translation3::new(0.14, -0.05, 0.04),
+            UnitQuaternion::from_euler_angles(1.0, 0.0, 0.0),
+        );
+        let b = frame.box_pose(&pl, &pr);
+        assert!(b.rotation.angle_to(&(g * r_b0)) < 1e-12);
+        assert!((b.translation.vector - Vector3::new(0.15, 0.0, 0.03)).norm() < 1e-12);
+        // At the start configuration the box is where it started.
+        let start = Isometry3::from_parts(Translation3::new(0.16, 0.05, 0.02), r_l0);
+        let b0 = frame.box_pose(&start, &pr);
+        assert!(b0.rotation.angle_to(&r_b0) < 1e-12);
     }
 
     #[test]

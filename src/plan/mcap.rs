@@ -197,7 +197,7 @@ pub fn plan_mcap_bytes(plan: &Plan, robot: &Robot) -> Result<Vec<u8>, Error> {
     let links = drawn_links(robot);
 
     // The box rotates with the left pad: R_box = R_left · C with C constant
-    // (the planner's `box_pose_at`); recover C from the first node.
+    // (the planner's `BoxFrame::box_pose`); recover C from the first node.
     let n0 = &plan.nodes[0];
     let c_box = n0.left_pad.to_isometry().rotation.inverse() * n0.box_.to_isometry().rotation;
 

@@ -199,6 +199,7 @@ pub trait Problem {
     /// What the last [`Problem::curvature`] call left out of the exact
     /// Σ λᵢ∇²cᵢ to keep H + its curvature positive semidefinite, as
     /// upper-triangle triplets to add to it (default: nothing left out).
+    /// Taken: a second call before the next `curvature` returns nothing.
     /// The equality-only Newton step takes the exact curvature when its
     /// reduced Hessian Zᵀ(H + exact)Z is positive definite (the null-space
     /// method's test), which is all a Newton step needs; the trust-region
@@ -234,8 +235,11 @@ impl Multipliers {
     /// activation distance or left it) get zero multipliers when theirs
     /// were all zero (always after a Newton step: it keeps the equalities
     /// only), which are exactly the multipliers of the new rows; nonzero
-    /// ones (a trust-region QP's active rows) can no longer be matched to
-    /// their rows. Until round 6 any change in the row counts dropped the
+    /// ones can no longer be matched to their rows. A trust-region QP's
+    /// interior-point duals are small but never exactly zero, so after a
+    /// QP step a change in the row counts still drops the curvature. (With
+    /// equal counts the rows are matched by position: a collision row's tag
+    /// does not name its pair.) Until round 6 any change in the row counts dropped the
     /// whole curvature for that linearisation, a Gauss–Newton step: exp1's
     /// collocation step 2e-5 → 1e-6, not quadratic.
     fn fit<T>(&mut self, con: &Constraints<T>) -> bool {
@@ -871,10 +875,15 @@ const CORRECTION_DECREASE: f64 = 0.99;
 /// taken) when its trial point keeps more than this fraction of the largest
 /// violation: the linearisation's error, quadratic in the step, is then as
 /// large as the violation it removed (exp1's collocation legs: 1.5e-2 →
-/// 1.1e-2 after the first step of 0.12 rad; corrected, 1.6e-3). Near a
-/// solution a Newton step reduces the violation quadratically and is never
-/// corrected.
+/// 1.1e-2 after the first step of 0.12 rad; corrected, 1.6e-3). Only from a
+/// point violating the constraints by more than `constraint_tol`: at a
+/// feasible point "more than half" of a round-off violation means nothing,
+/// and near a solution a Newton step reduces the violation quadratically.
 const CORRECT_ACCEPTED: f64 = 0.5;
+
+/// The violation a feasible point's last Newton step is taken to remove
+/// however short it is (see `State::try_candidate`).
+const FINAL_VIOLATION: f64 = 1e-12;
 
 /// A null-space solve is kept when its residual is at most this fraction of
 /// the right-hand side (else the LDLᵀ path, with its refinement, solves
@@ -1635,13 +1644,16 @@ impl<T: Copy> State<T> {
             };
             let before = at.max_violation();
             let shifted = shift_linearisation(&self.con, at, step);
-            let hess = lin.newton_hess.as_deref().unwrap_or(&self.hess);
-            let (pc, _) = lin.kkt.as_mut()?.solve_or_refactor(
-                hess,
-                &self.con,
-                &self.grad,
-                &shifted.eq.value,
-            )?;
+            // The exact curvature's system was factored by the null-space
+            // method only (it may be indefinite, which the LDLᵀ fallback
+            // does not handle): solved as `linearise` solved it, no refactor.
+            let kkt = lin.kkt.as_mut()?;
+            let (pc, _) = match lin.newton_hess.as_deref() {
+                Some(_) => kkt.solve(&self.grad, &shifted.eq.value)?,
+                None => {
+                    kkt.solve_or_refactor(&self.hess, &self.con, &self.grad, &shifted.eq.value)?
+                }
+            };
             if !step_respects_inequalities(&shifted, &pc, &lo, &hi) {
                 return None;
             }
@@ -1649,7 +1661,11 @@ impl<T: Copy> State<T> {
             if (lin.merit - t.merit) / model_improve > settings.improve_ratio {
                 return Some(t);
             }
-            // (A NaN violation ends the corrections too.)
+            // A trial with NaN rows ends the corrections (`max_violation`
+            // would skip its NaNs; the merit keeps them).
+            if !t.merit.is_finite() {
+                return None;
+            }
             let decreased = t.con.max_violation() < CORRECTION_DECREASE * before;
             if !decreased {
                 return None;
@@ -1814,7 +1830,15 @@ impl<T: Copy> State<T> {
             },
         };
         let violation = self.con.max_violation();
-        if model_improve < settings.min_model_improve || step_max < settings.min_step {
+        // A Newton step below `min_step` that would still remove a
+        // violation above round-off from a feasible point is taken (one
+        // evaluation, no QP): stopping there leaves up to `constraint_tol`
+        // that this step removes (the peer problem at N = 20 stopped at
+        // 2.9e-10 for want of a 1e-10 rad step).
+        let finishing = from_newton && violation > FINAL_VIOLATION;
+        if model_improve < settings.min_model_improve
+            || (step_max < settings.min_step && !finishing)
+        {
             progress(&info(
                 lin.merit,
                 lin.cost,
@@ -1870,7 +1894,10 @@ impl<T: Copy> State<T> {
 
     /// The trial point a step leads to when the ratio test accepts it: the
     /// full step, else its second-order correction, else (a Newton step)
-    /// the line search; with the fraction of the step taken.
+    /// the line search; with the fraction of the step taken. An accepted
+    /// full Newton step from an infeasible point that kept more than
+    /// [`CORRECT_ACCEPTED`] of the violation is replaced by its correction
+    /// when that has the lower merit.
     fn accepted_trial(
         &self,
         problem: &mut dyn Problem<Tag = T>,
@@ -1890,6 +1917,7 @@ impl<T: Copy> State<T> {
             // Accepted, but the constraints' curvature kept much of the
             // violation: the corrected point too, the better of the two.
             if step.newton
+                && self.con.max_violation() > settings.constraint_tol
                 && full.con.max_violation() > CORRECT_ACCEPTED * self.con.max_violation()
                 && let Some(t) =
                     self.newton_correction(problem, lin, &full.con, p, model_improve, settings)

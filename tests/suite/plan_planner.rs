@@ -75,6 +75,44 @@ fn peer_fixture_through_the_planner_reaches_the_peer_cost() {
 }
 
 #[test]
+fn the_peer_problem_ends_with_its_rows_met_to_round_off() {
+    // Issue 11 holds the node violation to 1e-10. At N = 20 the fourth
+    // Newton step ended at 2.9e-10 and the fifth, a 1e-10 rad step, was
+    // below `min_step`: the solve stopped there (converged by the SQP's
+    // 1e-8 tolerance). A feasible point's last Newton step is now taken
+    // however short (6e-16 after it).
+    let src = std::fs::read_to_string(root().join("tasks/bench/peer_exp1.yaml")).unwrap();
+    let dir = crate::support::tempdir().unwrap();
+    for n in [10, 20, 40] {
+        let text = src
+            .lines()
+            .map(|l| {
+                if l.starts_with("nodes:") {
+                    format!("nodes: {n}")
+                } else {
+                    l.replace(
+                        "robot: peer_nao.yaml",
+                        &format!(
+                            "robot: {}",
+                            root().join("tasks/bench/peer_nao.yaml").display()
+                        ),
+                    )
+                }
+            })
+            .collect::<Vec<_>>()
+            .join("\n");
+        let path = dir.path().join(format!("peer_{n}.yaml"));
+        std::fs::write(&path, text).unwrap();
+        let (p, _) = plan_file(&path);
+        assert!(
+            p.solver.max_violation <= 1e-12,
+            "N = {n}: node violation {}",
+            p.solver.max_violation
+        );
+    }
+}
+
+#[test]
 fn planning_is_deterministic() {
     let (a, _) = plan_file(&root().join("tasks/exp1_horizontal.yaml"));
     let (b, _) = plan_file(&root().join("tasks/exp1_horizontal.yaml"));
@@ -176,7 +214,7 @@ force: {{initial: 2.0}}
     assert_eq!(p.solver.status, padgrip::plan::sqp::Status::Converged);
     // (1.1e-12 since round 6's corrections: another path to the point.)
     assert!(
-        p.solver.max_violation <= 1e-10,
+        p.solver.max_violation <= 1e-11,
         "{}",
         p.solver.max_violation
     );
