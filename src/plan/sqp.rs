@@ -1830,15 +1830,7 @@ impl<T: Copy> State<T> {
             },
         };
         let violation = self.con.max_violation();
-        // A Newton step below `min_step` that would still remove a
-        // violation above round-off from a feasible point is taken (one
-        // evaluation, no QP): stopping there leaves up to `constraint_tol`
-        // that this step removes (the peer problem at N = 20 stopped at
-        // 2.9e-10 for want of a 1e-10 rad step).
-        let finishing = from_newton && violation > FINAL_VIOLATION;
-        if model_improve < settings.min_model_improve
-            || (step_max < settings.min_step && !finishing)
-        {
+        if self.negligible_step(model_improve, step_max, from_newton, settings) {
             progress(&info(
                 lin.merit,
                 lin.cost,
@@ -1882,14 +1874,38 @@ impl<T: Copy> State<T> {
         ));
         let improved =
             !negligible(lin.merit - t.merit) || t.con.max_violation() > settings.constraint_tol;
+        self.take(t.x, size, c, settings);
+        Some(Search::Accepted { improved })
+    }
+
+    /// Whether a candidate is too small to try: its model improvement
+    /// below `min_model_improve`, or its step below `min_step`. A Newton
+    /// step below `min_step` that would still remove a violation above
+    /// [`FINAL_VIOLATION`] is tried (one evaluation, no QP): stopping there
+    /// leaves up to `constraint_tol` that this step removes (the peer
+    /// problem at N = 20 stopped at 2.9e-10 for want of a 1e-10 rad step).
+    fn negligible_step(
+        &self,
+        model_improve: f64,
+        step_max: f64,
+        newton: bool,
+        settings: &Settings,
+    ) -> bool {
+        let finishing = newton && self.con.max_violation() > FINAL_VIOLATION;
+        model_improve < settings.min_model_improve || (step_max < settings.min_step && !finishing)
+    }
+
+    /// Move to an accepted point `x`, `size` from the last one (the step's
+    /// largest component), with the candidate's multipliers; the trust
+    /// region grows (and covers a step from beyond it).
+    fn take(&mut self, x: Vec<f64>, size: f64, c: Candidate, settings: &Settings) {
         if !c.inside {
             self.radius = self.radius.max(size);
         }
         self.radius = (self.radius * settings.expand).min(settings.max_trust_radius);
-        self.x = t.x;
+        self.x = x;
         self.multipliers = Some(c.m);
-        self.last_newton = from_newton;
-        Some(Search::Accepted { improved })
+        self.last_newton = c.newton;
     }
 
     /// The trial point a step leads to when the ratio test accepts it: the

@@ -119,6 +119,28 @@ fn planning_is_deterministic() {
     assert_eq!(a.to_json(), b.to_json());
 }
 
+/// exp1 planned with the stage timings: the plan, and a stage's QP count by
+/// its name (panics on a stage without one).
+fn exp1_stage_qps() -> (Plan, impl Fn(&str) -> usize) {
+    let t = task::load(&root().join("tasks/exp1_horizontal.yaml")).unwrap();
+    let robot = Robot::load(&t.robot_path()).unwrap();
+    let p = planner::plan(&t, &robot, &Options { timings: true }, |_| {}).unwrap();
+    let stages = p
+        .run
+        .as_ref()
+        .expect("--timings records the stages")
+        .stages
+        .clone();
+    let qps = move |stage: &str| {
+        stages
+            .iter()
+            .find(|s| s.stage == stage)
+            .and_then(|s| s.qps)
+            .unwrap_or_else(|| panic!("no stage {stage}: {stages:?}"))
+    };
+    (p, qps)
+}
+
 #[test]
 fn a_leg_back_to_an_earlier_box_position_starts_its_inverse_kinematics_there() {
     // exp1 goes 4 cm sideways and back to the start's box centre. The return
@@ -128,17 +150,8 @@ fn a_leg_back_to_an_earlier_box_position_starts_its_inverse_kinematics_there() {
     // cost still pulls towards the via point's configuration, and the first
     // leg's is unchanged (nothing solved is nearer its target than the
     // start it already starts from: 4 steps since round 6, 9 before round 5).
-    let t = task::load(&root().join("tasks/exp1_horizontal.yaml")).unwrap();
-    let robot = Robot::load(&t.robot_path()).unwrap();
-    let p = planner::plan(&t, &robot, &Options { timings: true }, |_| {}).unwrap();
+    let (p, qps) = exp1_stage_qps();
     let run = p.run.as_ref().expect("--timings records the stages");
-    let qps = |stage: &str| {
-        run.stages
-            .iter()
-            .find(|s| s.stage == stage)
-            .and_then(|s| s.qps)
-            .unwrap_or_else(|| panic!("no stage {stage}"))
-    };
     assert!(
         qps("leg 1: inverse kinematics") > qps("leg 2: inverse kinematics"),
         "{:?}",
@@ -160,17 +173,8 @@ fn exp1_newton_steps_are_corrected_where_the_constraints_curvature_bites() {
     // exact curvature (its node block, projected to keep the QP convex,
     // has a reduced Hessian that is positive definite as it is):
     // quadratic convergence, 4 steps where it took 6.
-    let t = task::load(&root().join("tasks/exp1_horizontal.yaml")).unwrap();
-    let robot = Robot::load(&t.robot_path()).unwrap();
-    let p = planner::plan(&t, &robot, &Options { timings: true }, |_| {}).unwrap();
+    let (p, qps) = exp1_stage_qps();
     let run = p.run.as_ref().expect("--timings records the stages");
-    let qps = |stage: &str| {
-        run.stages
-            .iter()
-            .find(|s| s.stage == stage)
-            .and_then(|s| s.qps)
-            .unwrap_or_else(|| panic!("no stage {stage}"))
-    };
     assert!(qps("leg 1: collocation") <= 3, "{:?}", run.stages);
     assert!(qps("leg 2: collocation") <= 3, "{:?}", run.stages);
     assert!(qps("leg 1: inverse kinematics") <= 4, "{:?}", run.stages);
