@@ -1675,24 +1675,21 @@ fn convexify(s: &mut HessianScratch, diag: &[f64]) -> bool {
     if cholesky_exists(&mut s.shifted) {
         return false;
     }
-    {
-        if s.exact.shape() != s.h.shape() {
-            s.exact = s.h.clone();
-        } else {
-            s.exact.copy_from(&s.h);
-        }
-        let mut shifted = s.h.clone();
-        for i in 0..d {
-            shifted[(i, i)] += diag[i];
-        }
-        let eig = SymmetricEigen::new(shifted);
-        let vals = eig.eigenvalues.map(|v| v.max(0.0));
-        s.h = &eig.eigenvectors
-            * nalgebra::DMatrix::from_diagonal(&vals)
-            * eig.eigenvectors.transpose();
-        for i in 0..d {
-            s.h[(i, i)] -= diag[i];
-        }
+    if s.exact.shape() != s.h.shape() {
+        s.exact = s.h.clone();
+    } else {
+        s.exact.copy_from(&s.h);
+    }
+    let mut shifted = s.h.clone();
+    for i in 0..d {
+        shifted[(i, i)] += diag[i];
+    }
+    let eig = SymmetricEigen::new(shifted);
+    let vals = eig.eigenvalues.map(|v| v.max(0.0));
+    s.h =
+        &eig.eigenvectors * nalgebra::DMatrix::from_diagonal(&vals) * eig.eigenvectors.transpose();
+    for i in 0..d {
+        s.h[(i, i)] -= diag[i];
     }
     true
 }

@@ -239,9 +239,9 @@ impl Multipliers {
     /// interior-point duals are small but never exactly zero, so after a
     /// QP step a change in the row counts still drops the curvature. (With
     /// equal counts the rows are matched by position: a collision row's tag
-    /// does not name its pair.) Until round 6 any change in the row counts dropped the
-    /// whole curvature for that linearisation, a Gauss–Newton step: exp1's
-    /// collocation step 2e-5 → 1e-6, not quadratic.
+    /// does not name its pair.) Until round 6 any change in the row counts
+    /// dropped the whole curvature for that linearisation, a Gauss–Newton
+    /// step: exp1's collocation step 2e-5 → 1e-6, not quadratic.
     fn fit<T>(&mut self, con: &Constraints<T>) -> bool {
         let zero = |m: &[f64]| m.iter().all(|l| *l == 0.0);
         if self.eq.len() != con.eq.len() {
@@ -1648,11 +1648,10 @@ impl<T: Copy> State<T> {
             // method only (it may be indefinite, which the LDLᵀ fallback
             // does not handle): solved as `linearise` solved it, no refactor.
             let kkt = lin.kkt.as_mut()?;
-            let (pc, _) = match lin.newton_hess.as_deref() {
-                Some(_) => kkt.solve(&self.grad, &shifted.eq.value)?,
-                None => {
-                    kkt.solve_or_refactor(&self.hess, &self.con, &self.grad, &shifted.eq.value)?
-                }
+            let (pc, _) = if lin.newton_hess.is_some() {
+                kkt.solve(&self.grad, &shifted.eq.value)?
+            } else {
+                kkt.solve_or_refactor(&self.hess, &self.con, &self.grad, &shifted.eq.value)?
             };
             if !step_respects_inequalities(&shifted, &pc, &lo, &hi) {
                 return None;
