@@ -1,7 +1,9 @@
 //! Contact mechanics speed: the exact minimum normal force per query as the
 //! executor calls it (warm-started from the previous answer along a slowly
 //! varying load), cold, one sliding-power evaluation, the closed-form rules
-//! and the two-pad requirement.
+//! and the two-pad requirement. The uniform disk's minimum is in closed form;
+//! `uniform_by_quadrature` is the same query by the general Newton on
+//! quadratures, for the ratio in the same run.
 //!
 //! Run: `cargo bench --bench contact`.
 
@@ -10,6 +12,7 @@ use std::cell::Cell;
 use divan::black_box;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector2, Vector3};
 use padgrip::contact::grasp::{self, GraspInput, GraspSettings, PadContact};
+use padgrip::contact::minimum::{MinSettings, min_normal_force_by_quadrature};
 use padgrip::contact::wrench::{QuadSettings, evaluate};
 use padgrip::contact::{MinForce, PressureField, Wrench, min_normal_force, rules};
 
@@ -32,9 +35,10 @@ fn loads(n: usize) -> Vec<Wrench> {
         .collect()
 }
 
-fn fields() -> [(&'static str, PressureField); 3] {
+fn fields() -> [(&'static str, PressureField); 4] {
     [
         ("uniform", PressureField::uniform(R).unwrap()),
+        ("uniform_by_quadrature", PressureField::uniform(R).unwrap()),
         (
             "linear_0.15R",
             PressureField::linear(R, Vector2::new(0.15 * R, 0.02 * R)).unwrap(),
@@ -46,24 +50,43 @@ fn fields() -> [(&'static str, PressureField); 3] {
     ]
 }
 
-#[divan::bench(args = ["uniform", "linear_0.15R", "clipped_0.5R"], sample_count = 1000)]
+const FIELDS: [&str; 4] = [
+    "uniform",
+    "uniform_by_quadrature",
+    "linear_0.15R",
+    "clipped_0.5R",
+];
+
+/// The minimum for the named field (`uniform_by_quadrature`: the uniform
+/// disk by the general method).
+fn minimum(
+    name: &str,
+    field: &PressureField,
+    w: &Wrench,
+    warm: Option<padgrip::contact::Twist>,
+) -> MinForce {
+    if name == "uniform_by_quadrature" {
+        min_normal_force_by_quadrature(field, w, MU, warm, &MinSettings::default()).unwrap()
+    } else {
+        min_normal_force(field, w, MU, warm).unwrap()
+    }
+}
+
+#[divan::bench(args = FIELDS, sample_count = 1000)]
 fn exact_warm(bencher: divan::Bencher, name: &str) {
     let field = fields().into_iter().find(|f| f.0 == name).unwrap().1;
     let ws = loads(2000);
     // Previous answers, as the executor would hold them.
-    let prev: Vec<MinForce> = ws
-        .iter()
-        .map(|w| min_normal_force(&field, w, MU, None).unwrap())
-        .collect();
+    let prev: Vec<MinForce> = ws.iter().map(|w| minimum(name, &field, w, None)).collect();
     let k = Cell::new(1usize);
     bencher.bench_local(|| {
         let i = k.get();
         k.set(if i + 1 < ws.len() { i + 1 } else { 1 });
-        min_normal_force(&field, black_box(&ws[i]), MU, Some(prev[i - 1].twist)).unwrap()
+        minimum(name, &field, black_box(&ws[i]), Some(prev[i - 1].twist))
     });
 }
 
-#[divan::bench(args = ["uniform", "linear_0.15R", "clipped_0.5R"])]
+#[divan::bench(args = FIELDS)]
 fn exact_cold(bencher: divan::Bencher, name: &str) {
     let field = fields().into_iter().find(|f| f.0 == name).unwrap().1;
     let ws = loads(257);
@@ -71,7 +94,7 @@ fn exact_cold(bencher: divan::Bencher, name: &str) {
     bencher.bench_local(|| {
         let i = k.get();
         k.set((i + 1) % ws.len());
-        min_normal_force(&field, black_box(&ws[i]), MU, None).unwrap()
+        minimum(name, &field, black_box(&ws[i]), None)
     });
 }
 

@@ -5,7 +5,10 @@
 //! N = 10, 20, 40, 80: the SQP alone (comparable with the peer's solver
 //! times: CasADi + IPOPT 7 ms at N = 20, 42 ms at N = 80) and the whole
 //! `plan` pipeline (task → collocation → checks → force references).
-//! Also the four bundled tasks end to end (rigid mode, collision rows).
+//! Also the four bundled tasks end to end (rigid mode, collision rows),
+//! and the plan file's text (`Plan::to_json`: serialising and sealing) of
+//! the peer problem's plan, the part of `padgrip plan`'s printed time after
+//! the planner.
 
 use std::hint::black_box;
 use std::path::Path;
@@ -55,4 +58,15 @@ fn bundled_plan(bencher: divan::Bencher, name: &str) {
     let robot = Robot::load(&t.robot_path()).unwrap();
     bencher
         .bench_local(|| black_box(planner::plan(&t, &robot, &Options::default(), |_| {}).unwrap()));
+}
+
+/// The peer problem's plan as the file's text: serialisation and seal
+/// (what `padgrip plan` does after the planner, before the write).
+#[divan::bench(args = [20, 80])]
+fn peer_plan_file(bencher: divan::Bencher, nodes: usize) {
+    let mut t = task::load(&root().join("tasks/bench/peer_exp1.yaml")).unwrap();
+    t.task.nodes = nodes;
+    let robot = Robot::load(&t.robot_path()).unwrap();
+    let plan = planner::plan(&t, &robot, &Options::default(), |_| {}).unwrap();
+    bencher.bench_local(|| black_box(plan.to_json()));
 }

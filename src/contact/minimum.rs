@@ -58,7 +58,8 @@ pub struct MinForce {
     /// Centre of rotation of the slip twist in the pad frame, m (`None` for a
     /// pure translation).
     pub cor: Option<[f64; 2]>,
-    /// Sliding-power evaluations used.
+    /// Sliding-power evaluations used (for the uniform disk, closed-form
+    /// evaluations of its limit surface).
     pub evaluations: usize,
     /// Whether the Newton iteration met its tolerance.
     pub converged: bool,
@@ -75,7 +76,10 @@ pub fn min_normal_force(
     min_normal_force_with(field, w, mu, warm, &MinSettings::default())
 }
 
-/// [`min_normal_force`] with explicit settings.
+/// [`min_normal_force`] with explicit settings. The uniform disk is solved
+/// in closed form ([`super::uniform`]; `settings` does not apply to it),
+/// every other field by Newton on quadratures
+/// ([`min_normal_force_by_quadrature`]).
 pub fn min_normal_force_with(
     field: &PressureField,
     w: &Wrench,
@@ -83,23 +87,62 @@ pub fn min_normal_force_with(
     warm: Option<Twist>,
     settings: &MinSettings,
 ) -> Result<MinForce, Error> {
+    check_inputs(w, mu)?;
+    if field.symmetric_radial_moment().is_some() {
+        return Ok(super::uniform::min_normal_force(
+            field.radius(),
+            w,
+            mu,
+            warm,
+        ));
+    }
+    Ok(by_quadrature(field, w, mu, warm, settings))
+}
+
+/// The exact minimum by Newton on the sliding power's quadratures for any
+/// field, the uniform disk included: the general method, which
+/// [`min_normal_force_with`] uses for every field but the uniform disk
+/// (kept callable for the uniform disk to compare the two).
+pub fn min_normal_force_by_quadrature(
+    field: &PressureField,
+    w: &Wrench,
+    mu: f64,
+    warm: Option<Twist>,
+    settings: &MinSettings,
+) -> Result<MinForce, Error> {
+    check_inputs(w, mu)?;
+    Ok(by_quadrature(field, w, mu, warm, settings))
+}
+
+/// μ in range and a finite wrench.
+fn check_inputs(w: &Wrench, mu: f64) -> Result<(), Error> {
     super::in_range("mu", mu, super::MU_RANGE)?;
     // The field names are built only for an error (this runs a few hundred
     // times per plan).
     if !(w.fx.is_finite() && w.fy.is_finite() && w.tau.is_finite()) {
         w.validate("wrench")?;
     }
+    Ok(())
+}
+
+fn by_quadrature(
+    field: &PressureField,
+    w: &Wrench,
+    mu: f64,
+    warm: Option<Twist>,
+    settings: &MinSettings,
+) -> MinForce {
     let r = field.radius();
     let wz = Vector3::new(w.fx, w.fy, w.tau / r);
     let wn = wz.norm();
     if wn == 0.0 {
-        return Ok(MinForce {
+        return MinForce {
             f_n: 0.0,
             twist: Twist::new(0.0, 0.0, 0.0),
             cor: None,
             evaluations: 0,
             converged: true,
-        });
+        };
     }
     let plane = Plane::new(wz / wn, r);
     let zeta = start(&plane, wz, wn, warm, r);
@@ -114,13 +157,13 @@ pub fn min_normal_force_with(
     };
     let zs = -d.zeta / d.zeta.norm();
     let twist = Twist::new(zs.x, zs.y, zs.z / r);
-    Ok(MinForce {
+    MinForce {
         f_n,
         twist,
         cor: twist.cor().map(|c| [c.x, c.y]),
         evaluations: d.evaluations,
         converged: d.converged,
-    })
+    }
 }
 
 /// The plane w·ζ = 1 of scaled twists ζ = (v_x, v_y, R ω) the minimum is

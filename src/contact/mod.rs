@@ -54,6 +54,7 @@ pub mod limit_curve;
 pub mod minimum;
 pub mod pressure;
 pub mod rules;
+pub mod uniform;
 pub mod wrench;
 
 use nalgebra::{Vector2, Vector3};
