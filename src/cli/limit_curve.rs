@@ -161,7 +161,8 @@ fn write(path: &std::path::Path, bytes: &[u8]) -> Result<(), CliError> {
 }
 
 fn nmm(t: f64) -> f64 {
-    t * 1e3
+    // + 0: a mirrored line's zero moment is −0, printed "-0.0000".
+    t * 1e3 + 0.0
 }
 
 /// The printed report.

@@ -111,7 +111,12 @@ pub fn worst_on_segment(
     let mut best = (f64::NEG_INFINITY, a);
     for i in 0..=n {
         let t = i as f64 / n as f64;
-        let p = [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])];
+        // The end itself at t = 1 (a + (b − a) can round to a −0 moment).
+        let p = if i == n {
+            b
+        } else {
+            [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]
+        };
         let r = outside_ratio(field, mu, f_n, p, settings)?;
         if r > best.0 {
             best = (r, p);

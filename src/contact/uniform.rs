@@ -234,7 +234,7 @@ pub fn min_normal_force(r: f64, w: &Wrench, mu: f64, warm: Option<Twist>) -> Min
     };
     // The slip twist −η*, η* = (k R f̂, s) normalised to |v|² + (R ω)² = 1.
     let twist = if k.is_infinite() {
-        Twist::new(-w.fx / f, -w.fy / f, 0.0)
+        Twist::new(0.0 - w.fx / f, 0.0 - w.fy / f, 0.0)
     } else {
         let norm = (1.0 + k * k).sqrt();
         let (ux, uy) = if f > 0.0 {
@@ -242,12 +242,16 @@ pub fn min_normal_force(r: f64, w: &Wrench, mu: f64, warm: Option<Twist>) -> Min
         } else {
             (0.0, 0.0)
         };
-        Twist::new(-k * ux / norm, -k * uy / norm, -s / (r * norm))
+        // 0 − x, not −x: a force along one axis gives +0, not −0, for the
+        // other component (and its CoR coordinate).
+        Twist::new(0.0 - k * ux / norm, 0.0 - k * uy / norm, -s / (r * norm))
     };
     MinForce {
         f_n,
         twist,
-        cor: twist.cor().map(|c| [c.x, c.y]),
+        // + 0: a CoR on an axis has +0, not −0, off it (the division by ω
+        // keeps the sign of zero).
+        cor: twist.cor().map(|c| [c.x + 0.0, c.y + 0.0]),
         evaluations,
         converged,
     }
