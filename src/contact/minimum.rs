@@ -1,12 +1,14 @@
 //! Exact minimum normal force for a required friction wrench.
 //!
-//! `f_n* = max_η (w·η) / (μ h(η))` (see the module docs). In scaled twist
-//! coordinates `ζ = (v_x, v_y, R ω)` (and scaled wrench `(f_x, f_y, τ/R)`),
-//! this is the convex problem `min h(ζ)` on the plane `w·ζ = 1`, with
-//! `f_n* = 1/(μ h_min)`. `h` is convex and positively homogeneous, so the
-//! 2-D Newton iteration on the plane (analytic Hessian, backtracking on `h`)
-//! has a unique minimiser and converges in a handful of steps; a warm start
-//! from the previous answer's slip twist usually needs two or three.
+//! `f_n* = max_η (w·η) / (μ h(η))` (see the module docs). For the uniform
+//! disk it is solved in closed form ([`super::uniform`]); for every other
+//! field, in scaled twist coordinates `ζ = (v_x, v_y, R ω)` (and scaled
+//! wrench `(f_x, f_y, τ/R)`), as the convex problem `min h(ζ)` on the plane
+//! `w·ζ = 1`, with `f_n* = 1/(μ h_min)`. `h` is convex and positively
+//! homogeneous, so the 2-D Newton iteration on the plane (analytic Hessian,
+//! backtracking on `h`) has a unique minimiser and converges in a handful
+//! of steps; a warm start from the previous answer's slip twist usually
+//! needs two or three.
 
 use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
@@ -88,7 +90,7 @@ pub fn min_normal_force_with(
     settings: &MinSettings,
 ) -> Result<MinForce, Error> {
     check_inputs(w, mu)?;
-    if field.symmetric_radial_moment().is_some() {
+    if field.is_uniform_disk() {
         return Ok(super::uniform::min_normal_force(
             field.radius(),
             w,

@@ -41,7 +41,8 @@
 //! # Entry points
 //! * [`friction_wrench`], [`sliding_power`]: the limit surface of a field.
 //! * [`min_normal_force`]: exact f_n* for a required wrench (Newton on the
-//!   plane `w·ζ = 1`, warm-startable).
+//!   plane `w·ζ = 1`, warm-startable; the uniform disk in closed form,
+//!   [`uniform`]).
 //! * [`rules`]: the paper's closed forms and control lines, Howe–Cutkosky,
 //!   edge contact.
 //! * [`grasp::requirement`]: the two-pad requirement used by the planner and

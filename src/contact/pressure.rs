@@ -301,12 +301,14 @@ impl PressureField {
     /// pure force by `|f|/μ` and of a pure moment by `|τ|/(μ ∫ p₁ |r| dA)`
     /// (see [`super::grasp::Prepared::squeeze_exact_bound`]).
     pub fn symmetric_radial_moment(&self) -> Option<f64> {
-        match &self.repr {
-            Repr::Linear { region, g, .. } if region.is_disk() && *g == Vector2::zeros() => {
-                Some(2.0 * self.radius / 3.0)
-            }
-            _ => None,
-        }
+        self.is_uniform_disk().then(|| 2.0 * self.radius / 3.0)
+    }
+
+    /// Whether the field is the uniform pressure on the whole disk (built
+    /// by [`PressureField::uniform`], or linear with a centred CoP), whose
+    /// limit surface [`super::uniform`] has in closed form.
+    pub fn is_uniform_disk(&self) -> bool {
+        matches!(&self.repr, Repr::Linear { region, g, .. } if region.is_disk() && *g == Vector2::zeros())
     }
     /// Normalised pressure `p₁(x)` at `x` (1/m²; 0 outside the contact).
     /// For a sampled field this is undefined (point forces) and returns 0.

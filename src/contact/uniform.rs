@@ -35,31 +35,10 @@ use nalgebra::Vector2;
 use super::minimum::MinForce;
 use super::{Twist, Wrench};
 
-/// Carlson's `R_F(x, y, z)` (duplication, relative error below 1e-16 for
-/// non-negative arguments with at most one zero).
-pub fn carlson_rf(x: f64, y: f64, z: f64) -> f64 {
-    let (mut x, mut y, mut z) = (x, y, z);
-    for _ in 0..100 {
-        let a = (x + y + z) / 3.0;
-        let (dx, dy) = (1.0 - x / a, 1.0 - y / a);
-        let dz = -(dx + dy);
-        if dx.abs().max(dy.abs()).max(dz.abs()) < 1e-3 {
-            let e2 = dx * dy - dz * dz;
-            let e3 = dx * dy * dz;
-            return (1.0 - e2 / 10.0 + e3 / 14.0 + e2 * e2 / 24.0 - 3.0 * e2 * e3 / 44.0)
-                / a.sqrt();
-        }
-        let (sx, sy, sz) = (x.sqrt(), y.sqrt(), z.sqrt());
-        let l = sx * sy + sy * sz + sz * sx;
-        x = (x + l) / 4.0;
-        y = (y + l) / 4.0;
-        z = (z + l) / 4.0;
-    }
-    f64::NAN
-}
-
-/// Carlson's `R_D(x, y, z)` (symmetric in x and y; duplication, relative
-/// error below 1e-16 for non-negative x, y with at most one zero and z > 0).
+/// Carlson's `R_D(x, y, z)` (symmetric in x and y; duplication, stopped
+/// when the arguments agree to 1e-3, where the series' error is ~1e-18;
+/// measured ≤ 5e-16 relative, for non-negative x, y with at most one zero
+/// and z > 0).
 pub fn carlson_rd(x: f64, y: f64, z: f64) -> f64 {
     let (mut x, mut y, mut z) = (x, y, z);
     let mut sum = 0.0;
@@ -151,22 +130,25 @@ fn integrals(n: f64, kp2: f64) -> Integrals {
 }
 
 /// The uniform disk's limit surface at a CoR `k R` from the centre, per
-/// unit μ f_n: force `f` (`F̂`), moment about the centre over R (`m`, `M̂`),
-/// and `df = dF̂/dk` (`dM̂/dk = −k dF̂/dk`).
+/// unit μ f_n: the friction force `F̂`, its moment about the centre over R,
+/// `M̂`, and `dF̂/dk` (`dM̂/dk = −k dF̂/dk`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DiskPoint {
-    pub f: f64,
-    pub m: f64,
-    pub df: f64,
+    /// `F̂(k)`.
+    pub force: f64,
+    /// `M̂(k)`.
+    pub moment: f64,
+    /// `dF̂/dk`.
+    pub dforce: f64,
 }
 
 /// [`DiskPoint`] at `k ≥ 0` (`k = ∞` is pure translation).
 pub fn disk_point(k: f64) -> DiskPoint {
     if k.is_infinite() {
         return DiskPoint {
-            f: 1.0,
-            m: 0.0,
-            df: 0.0,
+            force: 1.0,
+            moment: 0.0,
+            dforce: 0.0,
         };
     }
     if k <= 1.0 {
@@ -176,35 +158,52 @@ pub fn disk_point(k: f64) -> DiskPoint {
         let i = (2.0 * s.b + s.kp2_a) / 3.0;
         let j = ((3.0 - n) * s.b + (3.0 - 2.0 * n) * s.kp2_a) / 3.0;
         DiskPoint {
-            f: 4.0 / PI * k * i,
-            m: 4.0 / (3.0 * PI) * j,
-            df: 4.0 / PI * (i - n * s.c),
+            force: 4.0 / PI * k * i,
+            moment: 4.0 / (3.0 * PI) * j,
+            dforce: 4.0 / PI * (i - n * s.c),
         }
     } else {
         let m = 1.0 / k;
         let n = m * m;
-        let kp2 = (1.0 - m) * (1.0 + m);
+        // 1 − m² from k itself near the rim (1/k rounds), from m far out
+        // (k² would overflow).
+        let kp2 = if k < 2.0 {
+            (k - 1.0) * (k + 1.0) / (k * k)
+        } else {
+            (1.0 - m) * (1.0 + m)
+        };
         let s = integrals(n, kp2);
         let i = (2.0 * s.b + s.kp2_a) / 3.0;
         DiskPoint {
-            f: 4.0 / PI * i,
-            m: 4.0 / (3.0 * PI) * m * (s.b - s.c),
-            df: 4.0 / PI * m * n * s.c,
+            force: 4.0 / PI * i,
+            moment: 4.0 / (3.0 * PI) * m * (s.b - s.c),
+            dforce: 4.0 / PI * m * n * s.c,
         }
     }
 }
 
-/// Newton iterations at most (from a cold start the ratio's root is found
-/// in 5–8; bisection steps count too).
+/// Newton iterations at most (bisection steps count too).
 const MAX_ITERATIONS: usize = 60;
 /// Stop when the Newton step in `ln k` is below this: f_n is then exact to
 /// O(1e-20) relative.
 const STEP_TOLERANCE: f64 = 1e-10;
+/// Beyond this `|ln k|` of the asymptotic start (k > 1.2e6 or < 8.3e-7)
+/// the start is the root: the asymptotes are off by O(k⁻²) (or O(k²)) in
+/// ln k there, 1e-12, which moves the stationary f_n by far less than
+/// round-off.
+const ASYMPTOTIC: f64 = 14.0;
+/// A previous answer's CoR is the start only near the rim (`k` in
+/// 0.05..20, where the asymptotes are rough) and within this of the
+/// asymptotic start in ln k; otherwise it would be a worse start.
+const WARM_WINDOW: f64 = 3.0;
+/// The largest Newton step in ln k while the root is not yet bracketed.
+const MAX_OPEN_STEP: f64 = 2.0;
 
 /// Exact minimum normal force of the wrench `w` on the uniform disk of
 /// radius `r` with friction coefficient `mu` (checked by the caller),
 /// warm-started from a previous answer's slip twist. `evaluations` counts
-/// the closed-form evaluations of the limit surface.
+/// the limit surface's closed-form evaluations in the root search (none for
+/// a pure force or a pure moment).
 pub fn min_normal_force(r: f64, w: &Wrench, mu: f64, warm: Option<Twist>) -> MinForce {
     let f = w.fx.hypot(w.fy);
     let t = w.tau.abs() / r;
@@ -221,31 +220,34 @@ pub fn min_normal_force(r: f64, w: &Wrench, mu: f64, warm: Option<Twist>) -> Min
     let (k, p, evaluations, converged) = if t == 0.0 {
         (f64::INFINITY, disk_point(f64::INFINITY), 0, true)
     } else if f == 0.0 {
-        (0.0, disk_point(0.0), 1, true)
+        (0.0, disk_point(0.0), 0, true)
     } else {
         solve_ratio(f, t, warm, r)
     };
     // At the root f_n is stationary in ln k: the last evaluated point, within
-    // STEP_TOLERANCE of it, gives f_n to O(STEP_TOLERANCE²).
-    let f_n = if k.is_infinite() {
-        f / mu
+    // STEP_TOLERANCE of it, gives f_n to O(STEP_TOLERANCE²). Beyond the rim
+    // divided through by k (no overflow; k = ∞ gives f/μ).
+    let f_n = if k <= 1.0 {
+        (f * k + t) / (mu * (k * p.force + p.moment))
     } else {
-        (f * k + t) / (mu * (k * p.f + p.m))
+        (f + t / k) / (mu * (p.force + p.moment / k))
     };
-    // The slip twist −η*, η* = (k R f̂, s) normalised to |v|² + (R ω)² = 1.
-    let twist = if k.is_infinite() {
-        Twist::new(0.0 - w.fx / f, 0.0 - w.fy / f, 0.0)
+    // The slip twist −η*, η* = (k R f̂, s) normalised to |v|² + (R ω)² = 1:
+    // v = −(k/√(1+k²)) f̂, ω = −s/(R √(1+k²)).
+    let (along, turn) = if k.is_infinite() {
+        (1.0, 0.0)
     } else {
-        let norm = (1.0 + k * k).sqrt();
-        let (ux, uy) = if f > 0.0 {
-            (w.fx / f, w.fy / f)
-        } else {
-            (0.0, 0.0)
-        };
-        // 0 − x, not −x: a force along one axis gives +0, not −0, for the
-        // other component (and its CoR coordinate).
-        Twist::new(0.0 - k * ux / norm, 0.0 - k * uy / norm, -s / (r * norm))
+        let norm = k.hypot(1.0);
+        (k / norm, 1.0 / norm)
     };
+    let (ux, uy) = if f > 0.0 {
+        (w.fx / f, w.fy / f)
+    } else {
+        (0.0, 0.0)
+    };
+    // 0 − x, not −x: a force along one axis gives +0, not −0, for the
+    // other component (and its CoR coordinate).
+    let twist = Twist::new(0.0 - along * ux, 0.0 - along * uy, 0.0 - s * turn / r);
     MinForce {
         f_n,
         twist,
@@ -259,36 +261,42 @@ pub fn min_normal_force(r: f64, w: &Wrench, mu: f64, warm: Option<Twist>) -> Min
 
 /// The CoR distance k (in R) where `M̂/F̂ = t/f` (f, t > 0): Newton in
 /// `u = ln k` on `G = f M̂ − t F̂` (decreasing in k, positive at 0, negative
-/// at ∞), kept inside the bracket its signs give, bisected when a step
-/// leaves it. Returns the last evaluated k and its point, the evaluations
-/// and whether the step tolerance was met.
+/// at ∞), at most [`MAX_OPEN_STEP`] while the root is not bracketed, then
+/// inside the bracket its signs give, bisected when a step leaves it.
+/// Returns the last evaluated k and its point, the evaluations and whether
+/// the step tolerance was met.
 fn solve_ratio(f: f64, t: f64, warm: Option<Twist>, r: f64) -> (f64, DiskPoint, usize, bool) {
-    let ratio = t / f;
+    // Scaled to the larger of the two (G's sign and root do not change, and
+    // f k + t cannot overflow), the ratio taken in logarithms (t/f could).
+    let scale = f.max(t);
+    let (f, t) = (f / scale, t / scale);
+    let ln_ratio = t.ln() - f.ln();
     // Cold start from the asymptotes: M̂/F̂ ≈ 1/(4k) far out, 2/(3k) near
     // the centre; 1/3 at the rim.
-    let mut k = if ratio < 1.0 / 3.0 {
-        1.0 / (4.0 * ratio)
+    let start = if ln_ratio < (1.0f64 / 3.0).ln() {
+        -(4.0f64.ln()) - ln_ratio
     } else {
-        2.0 / (3.0 * ratio)
+        (2.0f64 / 3.0).ln() - ln_ratio
     };
-    // Far from the rim the asymptote is within ~1/k² (or k²) of the root in
-    // ln k, closer than a previous answer's CoR usually is.
-    let asymptotic = !(0.05..=20.0).contains(&k);
-    if !asymptotic
-        && let Some(tw) = warm
+    if start.abs() > ASYMPTOTIC {
+        let k = start.exp();
+        return (k, disk_point(k), 1, true);
+    }
+    let mut u = start;
+    if let Some(tw) = warm
         && let Some(c) = tw.cor()
     {
-        let kw = Vector2::new(c.x, c.y).norm() / r;
-        if kw.is_finite() && kw > 0.0 {
-            k = kw;
+        let uw = (Vector2::new(c.x, c.y).norm() / r).ln();
+        let near_rim = (0.05f64.ln()..=20.0f64.ln()).contains(&start);
+        if near_rim && (uw - start).abs() < WARM_WINDOW {
+            u = uw;
         }
     }
-    let mut u = k.ln();
     let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
     for it in 1..=MAX_ITERATIONS {
         let k = u.exp();
         let p = disk_point(k);
-        let g = f * p.m - t * p.f;
+        let g = f * p.moment - t * p.force;
         if g > 0.0 {
             lo = u;
         } else if g < 0.0 {
@@ -296,17 +304,20 @@ fn solve_ratio(f: f64, t: f64, warm: Option<Twist>, r: f64) -> (f64, DiskPoint, 
         } else {
             return (k, p, it, true);
         }
-        let slope = -k * (f * k + t) * p.df;
-        let newton = if slope < 0.0 { -g / slope } else { f64::NAN };
+        let slope = -k * (f * k + t) * p.dforce;
+        let mut newton = if slope < 0.0 { -g / slope } else { f64::NAN };
         if newton.abs() < STEP_TOLERANCE {
             return (k, p, it, true);
+        }
+        if !(lo.is_finite() && hi.is_finite()) {
+            newton = newton.clamp(-MAX_OPEN_STEP, MAX_OPEN_STEP);
         }
         let mut next = u + newton;
         if !(next >= lo && next <= hi) {
             next = match (lo.is_finite(), hi.is_finite()) {
                 (true, true) => 0.5 * (lo + hi),
-                (true, false) => lo + 4.0,
-                _ => hi - 4.0,
+                (true, false) => lo + MAX_OPEN_STEP,
+                _ => hi - MAX_OPEN_STEP,
             };
         }
         if (next - u).abs() < STEP_TOLERANCE {
@@ -352,6 +363,28 @@ mod tests {
         sum
     }
 
+    /// Carlson's `R_F(x, y, z)` (duplication), for the test of K below.
+    fn carlson_rf(x: f64, y: f64, z: f64) -> f64 {
+        let (mut x, mut y, mut z) = (x, y, z);
+        for _ in 0..100 {
+            let a = (x + y + z) / 3.0;
+            let (dx, dy) = (1.0 - x / a, 1.0 - y / a);
+            let dz = -(dx + dy);
+            if dx.abs().max(dy.abs()).max(dz.abs()) < 1e-3 {
+                let e2 = dx * dy - dz * dz;
+                let e3 = dx * dy * dz;
+                return (1.0 - e2 / 10.0 + e3 / 14.0 + e2 * e2 / 24.0 - 3.0 * e2 * e3 / 44.0)
+                    / a.sqrt();
+            }
+            let (sx, sy, sz) = (x.sqrt(), y.sqrt(), z.sqrt());
+            let l = sx * sy + sy * sz + sz * sx;
+            x = (x + l) / 4.0;
+            y = (y + l) / 4.0;
+            z = (z + l) / 4.0;
+        }
+        f64::NAN
+    }
+
     #[test]
     fn carlson_functions_match_their_published_values() {
         // Carlson (1995), Numer. Algorithms 10, test values (13 digits).
@@ -382,35 +415,44 @@ mod tests {
     #[test]
     fn the_disk_point_has_its_limits_and_is_continuous_at_the_rim() {
         let p0 = disk_point(0.0);
-        assert_eq!(p0.f, 0.0);
-        assert!((p0.m - 2.0 / 3.0).abs() < 1e-15);
+        assert_eq!(p0.force, 0.0);
+        assert!((p0.moment - 2.0 / 3.0).abs() < 1e-15);
         let p1 = disk_point(1.0);
-        assert!((p1.f - 8.0 / (3.0 * PI)).abs() < 1e-15);
-        assert!((p1.m - 8.0 / (9.0 * PI)).abs() < 1e-15);
+        assert!((p1.force - 8.0 / (3.0 * PI)).abs() < 1e-15);
+        assert!((p1.moment - 8.0 / (9.0 * PI)).abs() < 1e-15);
         let (a, b) = (disk_point(1.0 - 1e-12), disk_point(1.0 + 1e-12));
-        assert!((a.f - b.f).abs() < 1e-10 && (a.m - b.m).abs() < 1e-10);
-        assert!((a.df - b.df).abs() < 1e-8, "{} {}", a.df, b.df);
+        assert!((a.force - b.force).abs() < 1e-10 && (a.moment - b.moment).abs() < 1e-10);
+        assert!(
+            (a.dforce - b.dforce).abs() < 1e-8,
+            "{} {}",
+            a.dforce,
+            b.dforce
+        );
         let far = disk_point(1e6);
-        assert!((far.f - 1.0).abs() < 1e-12 && (far.m - 0.25e-6).abs() < 1e-15);
+        assert!((far.force - 1.0).abs() < 1e-12 && (far.moment - 0.25e-6).abs() < 1e-15);
     }
 
     #[test]
     fn the_derivative_and_the_envelope_identity_hold_by_finite_differences() {
-        // dF̂/dk against a central difference (h = 1e-6 k, tolerance 1e-8),
-        // and dM̂/dk = −k dF̂/dk (the limit surface's envelope property).
-        for k in [0.05, 0.3, 0.7, 0.98, 1.02, 1.5, 4.0, 30.0] {
-            let h = 1e-6 * k;
+        // dF̂/dk against a central difference (h = 1e-4 k: truncation ~1e-8,
+        // round-off ~1e-12 relative), and dM̂/dk = −k dF̂/dk (the limit
+        // surface's envelope property), both to 1e-6 relative: dF̂/dk spans
+        // 1.3 (centre) to 9e-6 (k = 30), so an absolute bound would not see
+        // a wrong far-field derivative.
+        for k in [0.05, 0.3, 0.7, 0.98, 1.02, 1.5, 4.0, 30.0, 300.0] {
+            let h = 1e-4 * k;
             let (a, b, p) = (disk_point(k - h), disk_point(k + h), disk_point(k));
-            let df = (b.f - a.f) / (2.0 * h);
-            let dm = (b.m - a.m) / (2.0 * h);
+            let df = (b.force - a.force) / (2.0 * h);
+            let dm = (b.moment - a.moment) / (2.0 * h);
             assert!(
-                (df - p.df).abs() < 1e-8 * (1.0 + p.df.abs()),
+                (df - p.dforce).abs() < 1e-6 * p.dforce.abs(),
                 "k {k}: {df} vs {}",
-                p.df
+                p.dforce
             );
             assert!(
-                (dm + k * p.df).abs() < 1e-8 * (1.0 + dm.abs()),
-                "k {k}: {dm}"
+                (dm + k * p.dforce).abs() < 1e-6 * dm.abs(),
+                "k {k}: {dm} vs {}",
+                -k * p.dforce
             );
         }
     }
@@ -443,12 +485,16 @@ mod tests {
             }
             let p = disk_point(k);
             assert!(
-                (fx.hypot(fy) - p.f).abs() < 1e-4,
+                (fx.hypot(fy) - p.force).abs() < 1e-4,
                 "k {k}: F {} vs {}",
                 fx.hypot(fy),
-                p.f
+                p.force
             );
-            assert!((mz - p.m).abs() < 1e-4, "k {k}: M {mz} vs {}", p.m);
+            assert!(
+                (mz - p.moment).abs() < 1e-4,
+                "k {k}: M {mz} vs {}",
+                p.moment
+            );
         }
     }
 }

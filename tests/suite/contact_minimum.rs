@@ -4,7 +4,7 @@
 use crate::support::cases;
 use nalgebra::Vector2;
 use padgrip::contact::minimum::{
-    MinSettings, brute_force_normal_force, min_normal_force_by_quadrature, min_normal_force_with,
+    MinSettings, brute_force_normal_force, min_normal_force_by_quadrature,
 };
 use padgrip::contact::wrench::QuadSettings;
 use padgrip::contact::{
@@ -190,9 +190,99 @@ fn uniform_disk_closed_form_matches_the_quadrature() {
             let w2 = Wrench::new(w.fx * 1.05, w.fy * 0.97, w.tau * 1.1);
             let near = min_normal_force(&field, &w2, mu, None).unwrap();
             let warm = min_normal_force(&field, &w, mu, Some(near.twist)).unwrap();
+            assert!(warm.converged);
             assert!((warm.f_n - closed.f_n).abs() < 1e-14 * closed.f_n);
         },
     );
+}
+
+/// Warm starts that are poor guesses: a previous answer to a nearly pure
+/// force (CoR up to 1e25 R away) or a nearly pure moment, used for queries
+/// near the rim. Each still converges to the cold answer (1e-14) in at most
+/// as many evaluations as cold plus two.
+#[test]
+fn uniform_disk_survives_far_warm_starts() {
+    let field = PressureField::uniform(R).unwrap();
+    let settings = MinSettings::default();
+    for prev in [1e-3, 1e-10, 1e-18, 1e-25, 1e3, 1e10, 1e25] {
+        let old = min_normal_force(&field, &Wrench::new(0.0, 1.0, prev * R), MU, None).unwrap();
+        for ratio in [0.05, 0.3, 1.0 / 3.0, 0.5, 5.0] {
+            for sign in [1.0, -1.0] {
+                let w = Wrench::new(0.2, 0.9, sign * ratio * 0.9220 * R);
+                let cold = min_normal_force(&field, &w, MU, None).unwrap();
+                let warm = min_normal_force(&field, &w, MU, Some(old.twist)).unwrap();
+                let quad = min_normal_force_by_quadrature(&field, &w, MU, None, &settings).unwrap();
+                assert!(
+                    cold.converged && warm.converged,
+                    "prev {prev} ratio {ratio}"
+                );
+                assert!(
+                    (warm.f_n - cold.f_n).abs() < 1e-14 * cold.f_n,
+                    "prev {prev} ratio {ratio}: warm {} cold {}",
+                    warm.f_n,
+                    cold.f_n
+                );
+                assert!((cold.f_n - quad.f_n).abs() < 1e-13 * quad.f_n);
+                assert!(
+                    warm.evaluations <= cold.evaluations + 2,
+                    "prev {prev} ratio {ratio}: {} evaluations warm, {} cold",
+                    warm.evaluations,
+                    cold.evaluations
+                );
+            }
+        }
+    }
+}
+
+/// Extreme wrenches on the uniform disk: |τ|/(|f| R) from 1e-300 to 1e300,
+/// subnormal forces and moments, forces of 1e-300 and 1e300 N. The answer
+/// is finite, converged, its slip twist normalised (1e-12), and equal to
+/// the pure-force |f|/μ or pure-moment 3|τ|/(2μR) limit to 1e-14 once the
+/// other part is below 1e-8 of it (the limit surface is smooth there, so
+/// the correction is second order).
+#[test]
+fn uniform_disk_handles_extreme_wrenches() {
+    let field = PressureField::uniform(R).unwrap();
+    let check = |w: Wrench| {
+        let m = min_normal_force(&field, &w, MU, None).unwrap();
+        let t = m.twist;
+        let norm = t.vx.hypot(t.vy).hypot(R * t.omega);
+        assert!(m.f_n.is_finite() && m.converged, "{w:?}: {m:?}");
+        assert!((norm - 1.0).abs() < 1e-12, "{w:?}: twist {t:?}");
+        let (f, tau) = (w.force_norm(), w.tau.abs());
+        let ratio = (tau / R) / f;
+        if ratio < 1e-8 {
+            let limit = f / MU;
+            assert!(
+                (m.f_n - limit).abs() <= 1e-14 * limit,
+                "{w:?}: {} vs {limit}",
+                m.f_n
+            );
+        } else if ratio > 1e8 {
+            let limit = 3.0 * tau / (2.0 * MU * R);
+            assert!(
+                (m.f_n - limit).abs() <= 1e-14 * limit,
+                "{w:?}: {} vs {limit}",
+                m.f_n
+            );
+        }
+        m
+    };
+    for e in (-300..=300).step_by(25) {
+        let ratio = 10f64.powi(e);
+        check(Wrench::new(0.6, -0.8, ratio * R));
+        check(Wrench::new(0.6, -0.8, -ratio * R));
+    }
+    check(Wrench::new(5e-324, 0.0, 0.01));
+    check(Wrench::new(1e-300, 0.0, 1e10));
+    check(Wrench::new(1.0, 0.0, 5e-324));
+    check(Wrench::new(1e3, 0.0, 1e-305));
+    check(Wrench::new(1e300, 0.0, 0.5 * 1e300 * R));
+    check(Wrench::new(1e-300, 0.0, 0.5 * 1e-300 * R));
+    // The magnitude does not change the answer's scale: f_n is homogeneous.
+    let a = check(Wrench::new(0.3, 0.4, 0.2 * R));
+    let b = check(Wrench::new(0.3e200, 0.4e200, 0.2e200 * R));
+    assert!((b.f_n / 1e200 - a.f_n).abs() < 1e-14 * a.f_n);
 }
 
 #[test]
@@ -207,9 +297,11 @@ fn f_n_star_is_resolution_independent() {
         },
         ..MinSettings::default()
     };
+    // By quadrature for every field (min_normal_force_with solves the
+    // uniform disk in closed form, which has no resolution).
     for (f, w) in cases() {
-        let a = min_normal_force(&f, &w, MU, None).unwrap();
-        let b = min_normal_force_with(&f, &w, MU, None, &fine).unwrap();
+        let a = min_normal_force_by_quadrature(&f, &w, MU, None, &MinSettings::default()).unwrap();
+        let b = min_normal_force_by_quadrature(&f, &w, MU, None, &fine).unwrap();
         assert!(
             (a.f_n - b.f_n).abs() < 1e-11 * a.f_n,
             "{} vs {}",
