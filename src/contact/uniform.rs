@@ -13,8 +13,9 @@
 //!
 //! with `I = ∫ cos²φ Δ`, `J = ∫ Δ³`, `L = ∫ cos⁴φ / Δ` over `[0, π/2]`,
 //! `Δ = √(1 − m² sin²φ)`. They are written here through
-//! `A = ∫ sin²φ / Δ`, `B = ∫ cos²φ / Δ` (Carlson's `R_D`) and
-//! `C = ∫ sin²φ cos²φ / Δ` with non-negative coefficients only, so none of
+//! `A = ∫ sin²φ / Δ`, `B = ∫ cos²φ / Δ` and `C = ∫ sin²φ cos²φ / Δ`
+//! (hypergeometric series for m² < 0.3, Carlson's `R_D` above) with
+//! non-negative coefficients only, so none of
 //! them cancels at a CoR near the centre or far away (the Legendre forms
 //! in K and E lose `log10(1/m²)` digits there). Limits: `F̂(0) = 0`,
 //! `M̂(0) = 2/3`, `F̂(1) = 8/(3π)`, `M̂(1) = 8/(9π)`, `F̂(∞) = 1`, `M̂(∞) = 0`;
