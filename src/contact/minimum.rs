@@ -67,6 +67,19 @@ pub struct MinForce {
     pub converged: bool,
 }
 
+impl MinForce {
+    /// The answer for a zero wrench: no normal force, no slip.
+    pub fn zero() -> Self {
+        Self {
+            f_n: 0.0,
+            twist: Twist::new(0.0, 0.0, 0.0),
+            cor: None,
+            evaluations: 0,
+            converged: true,
+        }
+    }
+}
+
 /// Exact minimum normal force for the friction wrench `w` with default
 /// settings; `warm` is a previous answer's [`MinForce::twist`].
 pub fn min_normal_force(
@@ -138,13 +151,7 @@ fn by_quadrature(
     let wz = Vector3::new(w.fx, w.fy, w.tau / r);
     let wn = wz.norm();
     if wn == 0.0 {
-        return MinForce {
-            f_n: 0.0,
-            twist: Twist::new(0.0, 0.0, 0.0),
-            cor: None,
-            evaluations: 0,
-            converged: true,
-        };
+        return MinForce::zero();
     }
     let plane = Plane::new(wz / wn, r);
     let zeta = start(&plane, wz, wn, warm, r);

@@ -210,13 +210,7 @@ pub fn min_normal_force(r: f64, w: &Wrench, mu: f64, warm: Option<Twist>) -> Min
     let t = w.tau.abs() / r;
     let s = if w.tau < 0.0 { -1.0 } else { 1.0 };
     if f == 0.0 && t == 0.0 {
-        return MinForce {
-            f_n: 0.0,
-            twist: Twist::new(0.0, 0.0, 0.0),
-            cor: None,
-            evaluations: 0,
-            converged: true,
-        };
+        return MinForce::zero();
     }
     let (k, p, evaluations, converged) = if t == 0.0 {
         (f64::INFINITY, disk_point(f64::INFINITY), 0, true)
