@@ -102,8 +102,8 @@ pub fn min_normal_force_with(
     warm: Option<Twist>,
     settings: &MinSettings,
 ) -> Result<MinForce, Error> {
-    check_inputs(w, mu)?;
     if field.is_uniform_disk() {
+        check_inputs(w, mu)?;
         return Ok(super::uniform::min_normal_force(
             field.radius(),
             w,
@@ -111,7 +111,18 @@ pub fn min_normal_force_with(
             warm,
         ));
     }
-    Ok(by_quadrature(field, w, mu, warm, settings))
+    min_normal_force_by_quadrature(field, w, mu, warm, settings)
+}
+
+/// μ in range and a finite wrench.
+fn check_inputs(w: &Wrench, mu: f64) -> Result<(), Error> {
+    super::in_range("mu", mu, super::MU_RANGE)?;
+    // The field names are built only for an error (this runs a few hundred
+    // times per plan).
+    if !(w.fx.is_finite() && w.fy.is_finite() && w.tau.is_finite()) {
+        w.validate("wrench")?;
+    }
+    Ok(())
 }
 
 /// The exact minimum by Newton on the sliding power's quadratures for any
@@ -126,32 +137,11 @@ pub fn min_normal_force_by_quadrature(
     settings: &MinSettings,
 ) -> Result<MinForce, Error> {
     check_inputs(w, mu)?;
-    Ok(by_quadrature(field, w, mu, warm, settings))
-}
-
-/// μ in range and a finite wrench.
-fn check_inputs(w: &Wrench, mu: f64) -> Result<(), Error> {
-    super::in_range("mu", mu, super::MU_RANGE)?;
-    // The field names are built only for an error (this runs a few hundred
-    // times per plan).
-    if !(w.fx.is_finite() && w.fy.is_finite() && w.tau.is_finite()) {
-        w.validate("wrench")?;
-    }
-    Ok(())
-}
-
-fn by_quadrature(
-    field: &PressureField,
-    w: &Wrench,
-    mu: f64,
-    warm: Option<Twist>,
-    settings: &MinSettings,
-) -> MinForce {
     let r = field.radius();
     let wz = Vector3::new(w.fx, w.fy, w.tau / r);
     let wn = wz.norm();
     if wn == 0.0 {
-        return MinForce::zero();
+        return Ok(MinForce::zero());
     }
     let plane = Plane::new(wz / wn, r);
     let zeta = start(&plane, wz, wn, warm, r);
@@ -166,13 +156,13 @@ fn by_quadrature(
     };
     let zs = -d.zeta / d.zeta.norm();
     let twist = Twist::new(zs.x, zs.y, zs.z / r);
-    MinForce {
+    Ok(MinForce {
         f_n,
         twist,
         cor: twist.cor().map(|c| [c.x, c.y]),
         evaluations: d.evaluations,
         converged: d.converged,
-    }
+    })
 }
 
 /// The plane w·ζ = 1 of scaled twists ζ = (v_x, v_y, R ω) the minimum is

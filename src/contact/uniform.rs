@@ -40,7 +40,7 @@ use super::{Twist, Wrench};
 /// when the arguments agree to 1e-3, where the series' error is ~1e-18;
 /// measured ≤ 5e-16 relative, for non-negative x, y with at most one zero
 /// and z > 0).
-pub fn carlson_rd(x: f64, y: f64, z: f64) -> f64 {
+fn carlson_rd(x: f64, y: f64, z: f64) -> f64 {
     let (mut x, mut y, mut z) = (x, y, z);
     let mut sum = 0.0;
     let mut fac = 1.0;
